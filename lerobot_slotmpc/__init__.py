@@ -1,0 +1,10 @@
+"""Slot-MPC: goal-conditioned model predictive control over object-centric slots, as a LeRobot policy.
+
+Importing this package registers the `slot_mpc` policy type with LeRobot.
+"""
+
+from .configuration_slot_mpc import SlotMPCConfig
+from .modeling_slot_mpc import SlotMPCPolicy
+from .processor_slot_mpc import make_slot_mpc_pre_post_processors
+
+__all__ = ["SlotMPCConfig", "SlotMPCPolicy", "make_slot_mpc_pre_post_processors"]

@@ -1,0 +1,186 @@
+"""The Slot-MPC LeRobot policy: staged training of SAVi, cOCVP and the policy prior; planning in select_action."""
+
+import torch
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import ACTION
+from torch import Tensor, nn
+
+from .configuration_slot_mpc import STAGES, SlotMPCConfig
+from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
+from .planning import Planner
+
+# What each stage needs trained before it can start, and what planning needs.
+PREREQUISITES = {"savi": (), "dynamics": ("savi",), "policy": ("savi", "dynamics")}
+
+
+def build_scene_model(config: SlotMPCConfig) -> SceneModel:
+    if config.scene_model == "autoencoder":
+        return HolisticAutoencoder(
+            latent_dim=config.autoencoder_latent_dim,
+            image_size=config.image_size,
+            channels=config.encoder_channels,
+        )
+    return SAVi(
+        num_slots=config.num_slots,
+        slot_dim=config.slot_dim,
+        image_size=config.image_size,
+        encoder_channels=config.encoder_channels,
+        encoder_layers=config.encoder_layers,
+        decoder_channels=config.decoder_channels,
+        decoder_broadcast_size=config.decoder_broadcast_size,
+        slot_mlp_dim=config.slot_mlp_dim,
+        transition_heads=config.transition_heads,
+        transition_mlp_dim=config.transition_mlp_dim,
+        first_iterations=config.first_frame_iterations,
+        iterations=config.iterations,
+    )
+
+
+def masked_mse(prediction: Tensor, target: Tensor, valid: Tensor) -> Tensor:
+    """Mean squared error over the (B, T) entries where `valid` is True, each averaged over its own dims."""
+    per_step = (prediction - target).pow(2).flatten(2).mean(-1)
+    return (per_step * valid).sum() / valid.sum().clamp(min=1)
+
+
+class SlotMPCPolicy(PreTrainedPolicy):
+    """Goal-conditioned MPC over object-centric slots.
+
+    `forward` trains the module selected by `config.stage` (the others frozen); `select_action` tracks the
+    scene's slots through the episode, encodes the goal image once, and plans with `config.planner`.
+    """
+
+    config_class = SlotMPCConfig
+    name = "slot_mpc"
+
+    def __init__(self, config: SlotMPCConfig, **kwargs):
+        super().__init__(config)
+        config.validate_features()
+        self.config = config
+        self.scene = build_scene_model(config)
+        action_dim = config.output_features[ACTION].shape[0]
+        self.dynamics = ActionConditionedPredictor(
+            slot_dim=self.scene.slot_dim,
+            action_dim=action_dim,
+            token_dim=config.predictor_token_dim,
+            num_layers=config.predictor_layers,
+            num_heads=config.predictor_heads,
+            head_dim=config.predictor_head_dim,
+            mlp_dim=config.predictor_mlp_dim,
+        )
+        self.prior = SlotPolicy(
+            slot_dim=self.scene.slot_dim,
+            action_dim=action_dim,
+            token_dim=config.policy_token_dim,
+            num_layers=config.policy_layers,
+            num_heads=config.policy_heads,
+            head_dim=config.policy_head_dim,
+            mlp_dim=config.policy_mlp_dim,
+        )
+        # One flag per stage, saved with the weights: which modules have been trained so far.
+        self.register_buffer("trained_stages", torch.zeros(len(STAGES), dtype=torch.bool))
+        for module in self._modules_of_other_stages():
+            module.requires_grad_(False)
+        self.planner = Planner(config, scene=self.scene, dynamics=self.dynamics, prior=self.prior)
+        self._prerequisites_checked = False
+        self.reset()
+
+    # --- Training -------------------------------------------------------------------------------------------
+    def _stage_module(self, stage: str) -> nn.Module:
+        return {"savi": self.scene, "dynamics": self.dynamics, "policy": self.prior}[stage]
+
+    def _modules_of_other_stages(self) -> list[nn.Module]:
+        return [self._stage_module(s) for s in STAGES if s != self.config.stage]
+
+    def get_optim_params(self):
+        return self._stage_module(self.config.stage).parameters()
+
+    def require_trained(self, stages: tuple[str, ...], purpose: str) -> None:
+        """Raise a clear error if any of `stages` was never trained in this policy's weights."""
+        missing = [s for s in stages if not self.trained_stages[STAGES.index(s)]]
+        if missing:
+            raise RuntimeError(
+                f"{purpose} needs trained {', '.join(missing)} weights, but this checkpoint has none. Train "
+                f"stage '{missing[0]}' first and continue from its checkpoint with "
+                "--policy.path=<previous run>/checkpoints/last/pretrained_model."
+            )
+
+    def update(self) -> None:
+        """Called by lerobot-train after every optimizer step: mark the current stage as trained."""
+        self.trained_stages[STAGES.index(self.config.stage)] = True
+
+    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
+        stage = self.config.stage
+        if not self._prerequisites_checked:
+            self.require_trained(PREREQUISITES[stage], f"Training stage '{stage}'")
+            self._prerequisites_checked = True
+        frames = batch[self.config.image_key]
+        pad = batch.get(f"{self.config.image_key}_is_pad")
+        valid = torch.ones(frames.shape[:2], dtype=torch.bool, device=frames.device) if pad is None else ~pad
+        if stage == "savi":
+            loss = masked_mse(self.scene.decode(self.scene.encode_video(frames)).image, frames, valid)
+            return loss, {"reconstruction_loss": loss.item()}
+        if ACTION not in batch:
+            raise KeyError(f"Stage '{stage}' trains on actions, but the batch has no '{ACTION}' key.")
+        actions = batch[ACTION]
+        if stage == "dynamics":
+            valid = valid[:, 1:]  # the targets are the frames after the seed frame
+        if f"{ACTION}_is_pad" in batch:
+            valid = valid & ~batch[f"{ACTION}_is_pad"]
+        with torch.no_grad():
+            slots = self.scene.encode_video(frames)
+        if stage == "dynamics":
+            return self._dynamics_loss(slots, actions, frames, valid)
+        loss = masked_mse(self.prior(slots), actions, valid)
+        return loss, {"action_loss": loss.item()}
+
+    def _dynamics_loss(self, slots, actions, frames, valid) -> tuple[Tensor, dict[str, float]]:
+        """Roll cOCVP out from the first frame's slots; compare predicted slots and their decoded frames."""
+        predicted = self.dynamics.rollout(slots[:, 0], actions)
+        slot_loss = masked_mse(predicted, slots[:, 1:], valid)
+        image_loss = masked_mse(self.scene.decode(predicted).image, frames[:, 1:], valid)
+        loss = self.config.image_loss_weight * image_loss + self.config.slot_loss_weight * slot_loss
+        return loss, {"image_loss": image_loss.item(), "slot_loss": slot_loss.item()}
+
+    # --- Acting ---------------------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Start a new episode: forget the tracked slots, the goal and the planner's warm start."""
+        self._slots: Tensor | None = None
+        self._goal: Tensor | None = None
+        self._goal_slots: Tensor | None = None
+        self.planner.reset()
+
+    def _image(self, batch: dict[str, Tensor], key: str, what: str) -> Tensor:
+        if key not in batch:
+            hint = (
+                " Evaluate with --env.type=slotmpc_metaworld or slotmpc_robosuite, which provide it."
+                if (key == self.config.goal_image_key)
+                else ""
+            )
+            raise KeyError(
+                f"Slot-MPC needs the {what} under '{key}', but the observation has {sorted(batch)}.{hint}"
+            )
+        image = batch[key]
+        expected = (3, self.config.image_size, self.config.image_size)
+        if image.ndim != 4 or tuple(image.shape[1:]) != expected:
+            raise ValueError(
+                f"The {what} '{key}' has shape {tuple(image.shape)}; this checkpoint expects (B, *{expected}). "
+                f"Render the environment at {self.config.image_size}x{self.config.image_size}."
+            )
+        return image
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
+        """Observe the current frame and plan toward the goal: the planned actions (B, H, A)."""
+        needed = PREREQUISITES["policy"] + (("policy",) if self.planner.uses_prior else ())
+        self.require_trained(tuple(dict.fromkeys(needed)), f"Planning with planner '{self.config.planner}'")
+        frame = self._image(batch, self.config.image_key, "current frame")
+        goal = self._image(batch, self.config.goal_image_key, "goal image")
+        self._slots = self.scene.encode_frame(frame, self._slots)
+        if self._goal is None or not torch.equal(goal, self._goal):
+            self._goal, self._goal_slots = goal.clone(), self.scene.encode_frame(goal)
+        return self.planner.plan(self._slots, self._goal_slots)
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor]) -> Tensor:
+        """Receding-horizon control: plan at every step and execute the first action (B, A)."""
+        return self.predict_action_chunk(batch)[:, 0]

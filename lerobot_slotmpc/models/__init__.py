@@ -1,0 +1,7 @@
+"""Pure `torch.nn` models of Slot-MPC: tensors in, tensors out, no I/O."""
+
+from .autoencoder import HolisticAutoencoder
+from .blocks import SceneDecoding, SceneModel
+from .policy_net import SlotPolicy
+from .predictor import ActionConditionedPredictor, KVCache
+from .savi import SAVi, SlotAttention

@@ -1,0 +1,118 @@
+"""Building blocks shared by the models: pre-LN transformer layers, sinusoidal and grid position codes."""
+
+import math
+from typing import NamedTuple
+
+import torch
+import torch.nn.functional as F  # noqa: N812
+from torch import Tensor, nn
+
+
+class MultiHeadAttention(nn.Module):
+    """Multi-head self-attention that can attend to cached keys/values from earlier calls."""
+
+    def __init__(self, dim: int, num_heads: int, head_dim: int):
+        super().__init__()
+        self.num_heads, self.head_dim = num_heads, head_dim
+        self.qkv = nn.Linear(dim, 3 * num_heads * head_dim)
+        self.out = nn.Linear(num_heads * head_dim, dim)
+
+    def forward(self, x: Tensor, past_kv: tuple[Tensor, Tensor] | None = None) -> tuple[Tensor, tuple]:
+        """Attend from `x` (B, L, dim) to `past_kv` plus `x` itself; returns the output and the new keys/values.
+
+        Every query sees every key: causality across time comes from feeding time steps one call at a time.
+        """
+        b, length, _ = x.shape
+        q, k, v = self.qkv(x).view(b, length, 3, self.num_heads, self.head_dim).permute(2, 0, 3, 1, 4)
+        if past_kv is not None:
+            k, v = torch.cat([past_kv[0], k], dim=2), torch.cat([past_kv[1], v], dim=2)
+        y = F.scaled_dot_product_attention(q, k, v)
+        return self.out(y.transpose(1, 2).reshape(b, length, -1)), (k, v)
+
+
+class TransformerLayer(nn.Module):
+    """Pre-LN transformer layer: x + MHSA(LN(x)), then x + MLP(LN(x)) with a GELU MLP."""
+
+    def __init__(self, dim: int, num_heads: int, head_dim: int, mlp_dim: int):
+        super().__init__()
+        self.norm_attn = nn.LayerNorm(dim)
+        self.attn = MultiHeadAttention(dim, num_heads, head_dim)
+        self.norm_mlp = nn.LayerNorm(dim)
+        self.mlp = nn.Sequential(nn.Linear(dim, mlp_dim), nn.GELU(), nn.Linear(mlp_dim, dim))
+
+    def forward(self, x: Tensor, past_kv: tuple[Tensor, Tensor] | None = None) -> tuple[Tensor, tuple]:
+        attended, kv = self.attn(self.norm_attn(x), past_kv)
+        x = x + attended
+        return x + self.mlp(self.norm_mlp(x)), kv
+
+
+class TransformerEncoder(nn.Module):
+    """A stack of `TransformerLayer`s over a set of tokens (no positional code: permutation-equivariant)."""
+
+    def __init__(self, dim: int, num_layers: int, num_heads: int, head_dim: int, mlp_dim: int):
+        super().__init__()
+        self.layers = nn.ModuleList(
+            TransformerLayer(dim, num_heads, head_dim, mlp_dim) for _ in range(num_layers)
+        )
+
+    def forward(self, x: Tensor) -> Tensor:
+        for layer in self.layers:
+            x, _ = layer(x)
+        return x
+
+
+def sinusoidal_encoding(positions: Tensor, dim: int) -> Tensor:
+    """Sinusoidal code of integer `positions` (any shape) -> (*positions.shape, dim)."""
+    half = dim // 2
+    freqs = torch.exp(-math.log(10000.0) * torch.arange(half, device=positions.device) / half)
+    angles = positions.float()[..., None] * freqs
+    return torch.cat([angles.sin(), angles.cos()], dim=-1)
+
+
+def position_grid(height: int, width: int) -> Tensor:
+    """(4, H, W) grid [y, x, 1 - y, 1 - x] with coordinates in [0, 1], as in Slot Attention."""
+    ys, xs = torch.meshgrid(torch.linspace(0, 1, height), torch.linspace(0, 1, width), indexing="ij")
+    return torch.stack([ys, xs, 1 - ys, 1 - xs])
+
+
+class PositionEmbedding(nn.Module):
+    """Adds a learned projection of the coordinate grid to (B, C, H, W) feature maps."""
+
+    def __init__(self, channels: int, height: int, width: int):
+        super().__init__()
+        self.register_buffer("grid", position_grid(height, width), persistent=False)
+        self.proj = nn.Conv2d(4, channels, kernel_size=1)
+
+    def forward(self, x: Tensor) -> Tensor:
+        return x + self.proj(self.grid[None])
+
+
+class SceneDecoding(NamedTuple):
+    """Decoder output: the composed image, per-slot RGB and per-slot masks (softmax over slots)."""
+
+    image: Tensor  # (..., 3, H, W)
+    slot_rgb: Tensor  # (..., N, 3, H, W)
+    slot_masks: Tensor  # (..., N, 1, H, W), sums to 1 over N
+
+
+class SceneModel(nn.Module):
+    """Interface of a scene parser: frames -> a set of N latent vectors ("slots") -> frames."""
+
+    num_slots: int
+    slot_dim: int
+
+    def encode_frame(self, frame: Tensor, prev_slots: Tensor | None = None) -> Tensor:
+        """Slots (B, N, D) of `frame` (B, 3, H, W), given the previous frame's slots (None on a first frame)."""
+        raise NotImplementedError
+
+    def decode(self, slots: Tensor) -> SceneDecoding:
+        """Decode slots (..., N, D) into the composed image and per-slot RGB and masks."""
+        raise NotImplementedError
+
+    def encode_video(self, frames: Tensor, prev_slots: Tensor | None = None) -> Tensor:
+        """Slots (B, T, N, D) of a clip (B, T, 3, H, W), recursively from `prev_slots`."""
+        slots = []
+        for t in range(frames.shape[1]):
+            prev_slots = self.encode_frame(frames[:, t], prev_slots)
+            slots.append(prev_slots)
+        return torch.stack(slots, dim=1)

@@ -1,0 +1,39 @@
+"""The policy prior: a transformer over one step's slots plus a learnable [ACT] token."""
+
+import torch
+from torch import Tensor, nn
+
+from .blocks import TransformerEncoder
+
+
+class SlotPolicy(nn.Module):
+    """Regresses an action from the slots of one time step.
+
+    The slots and a learned [ACT] token attend to each other; the [ACT] token's output is mapped to the
+    action. No positional code is used, so the action does not depend on the order of the slots.
+    """
+
+    def __init__(
+        self,
+        *,
+        slot_dim: int,
+        action_dim: int,
+        token_dim: int = 256,
+        num_layers: int = 4,
+        num_heads: int = 4,
+        head_dim: int = 64,
+        mlp_dim: int = 1024,
+    ):
+        super().__init__()
+        self.act_token = nn.Parameter(torch.zeros(token_dim))
+        self.slot_proj = nn.Sequential(nn.LayerNorm(slot_dim), nn.Linear(slot_dim, token_dim))
+        self.transformer = TransformerEncoder(token_dim, num_layers, num_heads, head_dim, mlp_dim)
+        self.head = nn.Sequential(nn.LayerNorm(token_dim), nn.Linear(token_dim, action_dim))
+
+    def forward(self, slots: Tensor) -> Tensor:
+        """Slots (..., N, D) -> action (..., A)."""
+        lead, (n, d) = slots.shape[:-2], slots.shape[-2:]
+        tokens = self.slot_proj(slots.reshape(-1, n, d))
+        act = self.act_token.expand(tokens.shape[0], 1, -1)
+        out = self.transformer(torch.cat([act, tokens], dim=1))[:, 0]
+        return self.head(out).view(*lead, -1)

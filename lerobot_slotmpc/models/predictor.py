@@ -1,0 +1,59 @@
+"""cOCVP: the action-conditioned object-centric transformer predictor (latent dynamics over slots)."""
+
+import torch
+from torch import Tensor, nn
+
+from .blocks import TransformerLayer, sinusoidal_encoding
+
+# Keys/values of every layer for all time steps seen so far: one (k, v) pair per layer.
+KVCache = list[tuple[Tensor, Tensor]]
+
+
+class ActionConditionedPredictor(nn.Module):
+    """Predicts the next step's slots from all past slots and actions.
+
+    Slots and the action of a step are projected into a shared token space and added; a sinusoidal code of
+    the time step, the same for every slot of that step, is added too, so the model stays equivariant to
+    permuting slots. Tokens of step t attend to all tokens of steps <= t (causal over time), which the
+    key/value cache implements: each call of `step` feeds one time step. The output is a residual update
+    of the current slots.
+    """
+
+    def __init__(
+        self,
+        *,
+        slot_dim: int,
+        action_dim: int,
+        token_dim: int = 256,
+        num_layers: int = 4,
+        num_heads: int = 8,
+        head_dim: int = 64,
+        mlp_dim: int = 1024,
+    ):
+        super().__init__()
+        self.token_dim = token_dim
+        self.slot_proj = nn.Linear(slot_dim, token_dim)
+        self.action_proj = nn.Linear(action_dim, token_dim)
+        self.layers = nn.ModuleList(
+            TransformerLayer(token_dim, num_heads, head_dim, mlp_dim) for _ in range(num_layers)
+        )
+        self.head = nn.Sequential(nn.LayerNorm(token_dim), nn.Linear(token_dim, slot_dim))
+
+    def step(self, slots: Tensor, action: Tensor, cache: KVCache | None = None) -> tuple[Tensor, KVCache]:
+        """One step: slots (B, N, D) and action (B, A) at time t -> slots at t + 1 and the extended cache."""
+        t = 0 if cache is None else cache[0][0].shape[2] // slots.shape[1]
+        time_code = sinusoidal_encoding(torch.tensor(t, device=slots.device), self.token_dim)
+        x = self.slot_proj(slots) + self.action_proj(action)[:, None] + time_code
+        new_cache = []
+        for i, layer in enumerate(self.layers):
+            x, kv = layer(x, None if cache is None else cache[i])
+            new_cache.append(kv)
+        return slots + self.head(x), new_cache
+
+    def rollout(self, slots: Tensor, actions: Tensor) -> Tensor:
+        """Autoregressive rollout from seed slots (B, N, D) under actions (B, H, A) -> slots (B, H, N, D)."""
+        predictions, cache = [], None
+        for t in range(actions.shape[1]):
+            slots, cache = self.step(slots, actions[:, t], cache)
+            predictions.append(slots)
+        return torch.stack(predictions, dim=1)

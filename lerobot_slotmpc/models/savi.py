@@ -1,0 +1,141 @@
+"""SAVi: recursive slot-based scene parsing (CNN encoder, Slot Attention corrector, transformer transition,
+spatial broadcast decoder)."""
+
+import math
+
+import torch
+from torch import Tensor, nn
+
+from .blocks import PositionEmbedding, SceneDecoding, SceneModel, TransformerLayer
+
+
+class SlotAttention(nn.Module):
+    """Slot Attention: slots compete for input locations (softmax over slots), then a GRU + residual MLP."""
+
+    def __init__(self, slot_dim: int, input_dim: int, mlp_dim: int, eps: float = 1e-8):
+        super().__init__()
+        self.eps, self.scale = eps, slot_dim**-0.5
+        self.norm_inputs, self.norm_slots, self.norm_mlp = (
+            nn.LayerNorm(input_dim),
+            nn.LayerNorm(slot_dim),
+            nn.LayerNorm(slot_dim),
+        )
+        self.to_q = nn.Linear(slot_dim, slot_dim, bias=False)
+        self.to_k = nn.Linear(input_dim, slot_dim, bias=False)
+        self.to_v = nn.Linear(input_dim, slot_dim, bias=False)
+        self.gru = nn.GRUCell(slot_dim, slot_dim)
+        self.mlp = nn.Sequential(nn.Linear(slot_dim, mlp_dim), nn.ReLU(), nn.Linear(mlp_dim, slot_dim))
+
+    def forward(self, slots: Tensor, inputs: Tensor, iterations: int) -> Tensor:
+        """Refine `slots` (B, N, D) against `inputs` (B, L, input_dim) for `iterations` steps."""
+        inputs = self.norm_inputs(inputs)
+        keys, values = self.to_k(inputs), self.to_v(inputs)
+        b, n, d = slots.shape
+        for _ in range(iterations):
+            logits = self.to_q(self.norm_slots(slots)) @ keys.transpose(1, 2) * self.scale  # (B, N, L)
+            attn = logits.softmax(dim=1) + self.eps
+            updates = (attn / attn.sum(dim=-1, keepdim=True)) @ values  # weighted mean over locations
+            slots = self.gru(updates.reshape(-1, d), slots.reshape(-1, d)).view(b, n, d)
+            slots = slots + self.mlp(self.norm_mlp(slots))
+        return slots
+
+
+class ConvEncoder(nn.Module):
+    """Stride-1 5x5 CNN with a coordinate embedding, then a per-location MLP: image -> (B, H*W, out_dim)."""
+
+    def __init__(self, image_size: int, channels: int, num_layers: int, out_dim: int):
+        super().__init__()
+        layers: list[nn.Module] = []
+        for i in range(num_layers):
+            layers.append(nn.Conv2d(3 if i == 0 else channels, channels, kernel_size=5, padding=2))
+            if i < num_layers - 1:
+                layers.append(nn.ReLU())
+        self.cnn = nn.Sequential(*layers)
+        self.pos = PositionEmbedding(channels, image_size, image_size)
+        self.mlp = nn.Sequential(
+            nn.LayerNorm(channels), nn.Linear(channels, out_dim), nn.ReLU(), nn.Linear(out_dim, out_dim)
+        )
+
+    def forward(self, image: Tensor) -> Tensor:
+        features = self.pos(self.cnn(image))
+        return self.mlp(features.flatten(2).transpose(1, 2))
+
+
+class BroadcastDecoder(nn.Module):
+    """Spatial broadcast decoder: each slot is tiled on a small grid and upsampled to RGB + a mask logit."""
+
+    def __init__(self, slot_dim: int, image_size: int, channels: int, broadcast_size: int):
+        super().__init__()
+        num_upsamples = math.log2(image_size / broadcast_size)
+        if not num_upsamples.is_integer() or num_upsamples < 0:
+            raise ValueError(
+                f"decoder broadcast size {broadcast_size} must be the image size {image_size} divided by a "
+                "power of two"
+            )
+        self.broadcast_size = broadcast_size
+        self.pos = PositionEmbedding(slot_dim, broadcast_size, broadcast_size)
+        layers: list[nn.Module] = []
+        in_channels = slot_dim
+        for _ in range(int(num_upsamples)):
+            layers += [
+                nn.ConvTranspose2d(in_channels, channels, 5, stride=2, padding=2, output_padding=1),
+                nn.ReLU(),
+            ]
+            in_channels = channels
+        layers += [nn.Conv2d(in_channels, channels, 5, padding=2), nn.ReLU(), nn.Conv2d(channels, 4, 1)]
+        self.cnn = nn.Sequential(*layers)
+
+    def forward(self, slots: Tensor) -> SceneDecoding:
+        """Decode slots (..., N, D) into the composed image and per-slot RGB and masks."""
+        *lead, n, d = slots.shape
+        grid = slots.reshape(-1, d, 1, 1).expand(-1, -1, self.broadcast_size, self.broadcast_size)
+        out = self.cnn(self.pos(grid))
+        out = out.view(*lead, n, 4, *out.shape[-2:])
+        rgb, masks = out[..., :3, :, :], out[..., 3:, :, :].softmax(dim=-4)
+        return SceneDecoding((rgb * masks).sum(dim=-4), rgb, masks)
+
+
+class SAVi(SceneModel):
+    """Slot Attention for Video: parses each frame into `num_slots` slots, tracking them across frames.
+
+    The first frame refines learned initial slots for `first_iterations` Slot Attention steps; every later
+    frame starts from the transition model's prediction of the previous slots and refines them
+    `iterations` times.
+    """
+
+    def __init__(
+        self,
+        *,
+        num_slots: int,
+        slot_dim: int,
+        image_size: int,
+        encoder_channels: int,
+        encoder_layers: int,
+        decoder_channels: int,
+        decoder_broadcast_size: int,
+        slot_mlp_dim: int,
+        transition_heads: int,
+        transition_mlp_dim: int,
+        first_iterations: int = 3,
+        iterations: int = 1,
+    ):
+        super().__init__()
+        self.num_slots, self.slot_dim = num_slots, slot_dim
+        self.first_iterations, self.iterations = first_iterations, iterations
+        self.initial_slots = nn.Parameter(torch.randn(num_slots, slot_dim) * slot_dim**-0.5)
+        self.encoder = ConvEncoder(image_size, encoder_channels, encoder_layers, slot_dim)
+        self.corrector = SlotAttention(slot_dim, slot_dim, slot_mlp_dim)
+        self.transition = TransformerLayer(
+            slot_dim, transition_heads, slot_dim // transition_heads, transition_mlp_dim
+        )
+        self.decoder = BroadcastDecoder(slot_dim, image_size, decoder_channels, decoder_broadcast_size)
+
+    def encode_frame(self, frame: Tensor, prev_slots: Tensor | None = None) -> Tensor:
+        features = self.encoder(frame)
+        if prev_slots is None:
+            init = self.initial_slots.expand(frame.shape[0], -1, -1)
+            return self.corrector(init, features, self.first_iterations)
+        return self.corrector(self.transition(prev_slots)[0], features, self.iterations)
+
+    def decode(self, slots: Tensor) -> SceneDecoding:
+        return self.decoder(slots)
