@@ -1,6 +1,7 @@
 """The Slot-MPC LeRobot policy: staged training of SAVi, cOCVP and the policy prior; planning in select_action."""
 
 import torch
+from huggingface_hub import ModelCard
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION
 from torch import Tensor, nn
@@ -8,6 +9,16 @@ from torch import Tensor, nn
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
 from .planning import Planner
+
+# Appended to the model card LeRobot writes when a checkpoint is pushed to the Hub.
+MODEL_CARD_NOTE = """
+## Loading this Slot-MPC checkpoint
+
+This policy type comes from the `lerobot_policy_slotmpc` plugin: install it next to LeRobot
+(`pip install lerobot_policy_slotmpc`) and LeRobot finds it by itself, e.g.
+`lerobot-eval --policy.path=<this repo> --env.type=slotmpc_metaworld --env.task=button-press-v3`.
+Stages trained in these weights are recorded in the `trained_stages` buffer (savi, dynamics, policy).
+"""
 
 # What each stage needs trained before it can start, and what planning needs.
 PREREQUISITES = {"savi": (), "dynamics": ("savi",), "policy": ("savi", "dynamics")}
@@ -140,6 +151,11 @@ class SlotMPCPolicy(PreTrainedPolicy):
         image_loss = masked_mse(self.scene.decode(predicted).image, frames[:, 1:], valid)
         loss = self.config.image_loss_weight * image_loss + self.config.slot_loss_weight * slot_loss
         return loss, {"image_loss": image_loss.item(), "slot_loss": slot_loss.item()}
+
+    def generate_model_card(self, *args, **kwargs) -> ModelCard:
+        card = super().generate_model_card(*args, **kwargs)
+        card.text += MODEL_CARD_NOTE
+        return card
 
     # --- Acting ---------------------------------------------------------------------------------------------
     def reset(self) -> None:

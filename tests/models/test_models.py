@@ -1,0 +1,115 @@
+"""Properties of the pure models: slot permutation equivariance, mask normalisation, causality, shapes."""
+
+import pytest
+import torch
+
+from lerobot_slotmpc.models import (
+    ActionConditionedPredictor,
+    HolisticAutoencoder,
+    SAVi,
+    SlotAttention,
+    SlotPolicy,
+)
+
+torch.manual_seed(0)
+SLOTS, DIM, ACTIONS = 4, 16, 4
+
+
+def tiny_savi(image_size=32, broadcast=8) -> SAVi:
+    return SAVi(
+        num_slots=SLOTS,
+        slot_dim=DIM,
+        image_size=image_size,
+        encoder_channels=8,
+        encoder_layers=2,
+        decoder_channels=8,
+        decoder_broadcast_size=broadcast,
+        slot_mlp_dim=32,
+        transition_heads=2,
+        transition_mlp_dim=32,
+    ).eval()
+
+
+def tiny_predictor() -> ActionConditionedPredictor:
+    return ActionConditionedPredictor(
+        slot_dim=DIM, action_dim=ACTIONS, token_dim=32, num_layers=2, num_heads=2, head_dim=16, mlp_dim=64
+    ).eval()
+
+
+def test_slot_attention_is_permutation_equivariant():
+    attention = SlotAttention(DIM, 8, 32)
+    slots, inputs = torch.randn(3, SLOTS, DIM), torch.randn(3, 50, 8)
+    perm = torch.randperm(SLOTS)
+    torch.testing.assert_close(attention(slots[:, perm], inputs, 3), attention(slots, inputs, 3)[:, perm])
+
+
+def test_predictor_is_permutation_equivariant():
+    predictor = tiny_predictor()
+    slots, actions = torch.randn(2, SLOTS, DIM), torch.randn(2, 5, ACTIONS)
+    perm = torch.tensor([2, 0, 3, 1])
+    torch.testing.assert_close(
+        predictor.rollout(slots[:, perm], actions), predictor.rollout(slots, actions)[:, :, perm]
+    )
+
+
+def test_policy_prior_ignores_slot_order():
+    policy = SlotPolicy(
+        slot_dim=DIM, action_dim=ACTIONS, token_dim=32, num_layers=2, num_heads=2, head_dim=16, mlp_dim=64
+    )
+    slots = torch.randn(5, SLOTS, DIM)
+    torch.testing.assert_close(policy(slots[:, torch.randperm(SLOTS)]), policy(slots))
+
+
+def test_predictor_is_causal_over_time():
+    predictor = tiny_predictor()
+    slots, actions = torch.randn(2, SLOTS, DIM), torch.randn(2, 6, ACTIONS)
+    changed = actions.clone()
+    changed[:, 3:] = torch.randn(2, 3, ACTIONS)
+    before, after = predictor.rollout(slots, actions), predictor.rollout(slots, changed)
+    torch.testing.assert_close(before[:, :3], after[:, :3])
+    assert not torch.allclose(before[:, 3:], after[:, 3:])
+
+
+def test_predictor_batch_elements_are_independent():
+    predictor = tiny_predictor()
+    slots, actions = torch.randn(3, SLOTS, DIM), torch.randn(3, 4, ACTIONS)
+    joint = predictor.rollout(slots, actions)
+    for i in range(3):
+        torch.testing.assert_close(joint[i : i + 1], predictor.rollout(slots[i : i + 1], actions[i : i + 1]))
+
+
+@pytest.mark.parametrize("broadcast", [8, 32])
+def test_savi_shapes_and_masks_sum_to_one(broadcast):
+    savi = tiny_savi(broadcast=broadcast)
+    frames = torch.rand(2, 3, 3, 32, 32)
+    slots = savi.encode_video(frames)
+    assert slots.shape == (2, 3, SLOTS, DIM)
+    decoded = savi.decode(slots)
+    assert decoded.image.shape == (2, 3, 3, 32, 32)
+    assert decoded.slot_rgb.shape == (2, 3, SLOTS, 3, 32, 32)
+    torch.testing.assert_close(decoded.slot_masks.sum(dim=2), torch.ones(2, 3, 1, 32, 32))
+
+
+def test_savi_tracks_slots_recursively():
+    """Encoding a clip equals encoding its frames one at a time, feeding each frame's slots to the next."""
+    savi = tiny_savi()
+    frames = torch.rand(2, 3, 3, 32, 32)
+    slots, stepwise = savi.encode_video(frames), None
+    for t in range(3):
+        stepwise = savi.encode_frame(frames[:, t], stepwise)
+        torch.testing.assert_close(slots[:, t], stepwise)
+
+
+def test_broadcast_size_must_divide_the_image():
+    with pytest.raises(ValueError, match="power of two"):
+        tiny_savi(image_size=32, broadcast=12)
+
+
+def test_autoencoder_presents_one_holistic_slot():
+    model = HolisticAutoencoder(latent_dim=24, image_size=32, channels=8)
+    frames = torch.rand(2, 3, 3, 32, 32)
+    latents = model.encode_video(frames)
+    assert latents.shape == (2, 3, 1, 24)
+    decoded = model.decode(latents)
+    assert decoded.image.shape == (2, 3, 3, 32, 32)
+    torch.testing.assert_close(decoded.slot_masks.sum(dim=2), torch.ones(2, 3, 1, 32, 32))

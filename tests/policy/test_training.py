@@ -1,0 +1,89 @@
+"""Real `lerobot-train` runs of the three stages, chained through --policy.path, on a synthetic dataset."""
+
+import pytest
+import torch
+
+from lerobot_slotmpc import SlotMPCPolicy
+
+from .helpers import (
+    checkpoint,
+    lerobot_train,
+    random_observation,
+    tiny_cli_overrides,
+    write_synthetic_dataset,
+)
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def chained_runs(tmp_path_factory):
+    """Train savi -> dynamics -> policy for two steps each; returns the output dirs by stage."""
+    base = tmp_path_factory.mktemp("chain")
+    root = write_synthetic_dataset(base / "data")
+    runs = {}
+    previous = ["--policy.type=slot_mpc", "--policy.push_to_hub=false", *tiny_cli_overrides()]
+    for stage in ("savi", "dynamics", "policy"):
+        runs[stage] = base / stage
+        result = lerobot_train(runs[stage], root, *previous, f"--policy.stage={stage}")
+        assert result.returncode == 0, result.stderr[-4000:]
+        previous = [f"--policy.path={checkpoint(runs[stage])}"]
+    return runs
+
+
+def load(run) -> SlotMPCPolicy:
+    return SlotMPCPolicy.from_pretrained(checkpoint(run)).eval()
+
+
+def test_each_stage_records_what_is_trained(chained_runs):
+    assert load(chained_runs["savi"]).trained_stages.tolist() == [True, False, False]
+    assert load(chained_runs["dynamics"]).trained_stages.tolist() == [True, True, False]
+    assert load(chained_runs["policy"]).trained_stages.tolist() == [True, True, True]
+
+
+def test_later_stages_keep_earlier_weights(chained_runs):
+    savi, dynamics, policy = (load(chained_runs[s]) for s in ("savi", "dynamics", "policy"))
+    for a, b in zip(savi.scene.state_dict().values(), policy.scene.state_dict().values(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    for a, b in zip(
+        dynamics.dynamics.state_dict().values(), policy.dynamics.state_dict().values(), strict=True
+    ):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    changed = [
+        not torch.equal(a, b)
+        for a, b in zip(dynamics.prior.state_dict().values(), policy.prior.state_dict().values(), strict=True)
+    ]
+    assert any(changed), "the policy stage must train the policy prior"
+
+
+def test_final_checkpoint_acts_within_bounds(chained_runs):
+    policy = load(chained_runs["policy"])
+    for planner in ("none", "gradient"):
+        policy.config.planner = planner
+        policy.reset()
+        with torch.inference_mode():
+            action = policy.select_action(random_observation(batch=3))
+        assert action.shape == (3, 4)
+        assert torch.isfinite(action).all()
+        assert (action >= policy.config.action_low).all() and (action <= policy.config.action_high).all()
+
+
+def test_stage_without_prerequisite_fails_clearly(tmp_path):
+    root = write_synthetic_dataset(tmp_path / "data", episodes=1)
+    result = lerobot_train(
+        tmp_path / "out",
+        root,
+        "--policy.type=slot_mpc",
+        "--policy.push_to_hub=false",
+        "--policy.stage=dynamics",
+        *tiny_cli_overrides(),
+        steps=1,
+    )
+    assert result.returncode != 0
+    assert "Training stage 'dynamics' needs trained savi weights" in result.stderr
+
+
+def test_planning_with_an_untrained_stage_fails_clearly(chained_runs):
+    policy = load(chained_runs["dynamics"])
+    with pytest.raises(RuntimeError, match="needs trained policy weights"):
+        policy.select_action(random_observation())
