@@ -1,0 +1,16 @@
+# Stage 2 of the `cpu` profile on button-press-v3: cOCVP on random-exploration data, SAVi frozen.
+dataset:
+  repo_id: local/button-press-v3_random
+  root: data/button-press-v3/random
+policy:
+  path: outputs/cpu/button-press-v3/savi/checkpoints/last/pretrained_model
+  stage: dynamics
+batch_size: 16
+num_workers: 2
+steps: 2000
+save_freq: 1000
+log_freq: 50
+output_dir: outputs/cpu/button-press-v3/dynamics
+job_name: cpu_button-press-v3_dynamics
+wandb:
+  enable: false

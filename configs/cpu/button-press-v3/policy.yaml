@@ -1,0 +1,16 @@
+# Stage 3 of the `cpu` profile on button-press-v3: the policy prior on expert demonstrations.
+dataset:
+  repo_id: local/button-press-v3_expert
+  root: data/button-press-v3/expert
+policy:
+  path: outputs/cpu/button-press-v3/dynamics/checkpoints/last/pretrained_model
+  stage: policy
+batch_size: 32
+num_workers: 2
+steps: 2000
+save_freq: 1000
+log_freq: 50
+output_dir: outputs/cpu/button-press-v3/policy
+job_name: cpu_button-press-v3_policy
+wandb:
+  enable: false

@@ -1,0 +1,37 @@
+# Stage 1 of the `cpu` profile on button-press-v3: a model sized for a 2-core machine without a GPU.
+# Later stages inherit these sizes from the checkpoint. lerobot-train --config_path=configs/cpu/button-press-v3/savi.yaml
+dataset:
+  repo_id: local/button-press-v3_random
+  root: data/button-press-v3/random
+policy:
+  type: slot_mpc
+  stage: savi
+  push_to_hub: false
+  slot_dim: 64
+  slot_mlp_dim: 128
+  encoder_channels: 16
+  encoder_layers: 3
+  decoder_channels: 16
+  transition_mlp_dim: 256
+  predictor_token_dim: 128
+  predictor_layers: 2
+  predictor_heads: 4
+  predictor_head_dim: 32
+  predictor_mlp_dim: 512
+  policy_token_dim: 128
+  policy_layers: 2
+  policy_heads: 4
+  policy_head_dim: 32
+  policy_mlp_dim: 512
+  savi_frames: 4
+  savi_warmup_steps: 200
+  mppi_horizon: 8  # the dynamics is trained on 8-step rollouts here
+batch_size: 16
+num_workers: 2
+steps: 3000
+save_freq: 1000
+log_freq: 50
+output_dir: outputs/cpu/button-press-v3/savi
+job_name: cpu_button-press-v3_savi
+wandb:
+  enable: false

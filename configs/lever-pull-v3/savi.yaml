@@ -1,0 +1,16 @@
+# Stage 1 of Slot-MPC on lever-pull-v3 at the paper's settings: SAVi on random-exploration data.
+# lerobot-train --config_path=configs/lever-pull-v3/savi.yaml
+dataset:
+  repo_id: local/lever-pull-v3_random
+  root: data/lever-pull-v3/random
+policy:
+  type: slot_mpc
+  stage: savi
+  push_to_hub: false
+batch_size: 64
+steps: 100000
+save_freq: 10000
+output_dir: outputs/lever-pull-v3/savi
+job_name: lever-pull-v3_savi
+wandb:
+  enable: false
