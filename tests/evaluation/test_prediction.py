@@ -1,0 +1,58 @@
+"""PSNR / SSIM of the dynamics model's predicted frames on held-out data."""
+
+import json
+import sys
+
+import pytest
+import torch
+
+from lerobot_slotmpc.evaluation.prediction import evaluate, main, psnr, ssim
+from lerobot_slotmpc.evaluation.trajectories import EpisodeReader
+from tests.policy.helpers import trained_policy, write_synthetic_dataset
+
+
+def test_psnr_of_a_known_error():
+    target = torch.zeros(2, 3, 16, 16)
+    assert psnr(target + 0.1, target) == pytest.approx(torch.tensor([20.0, 20.0]))
+
+
+def test_ssim_is_one_for_identical_images_and_matches_the_closed_form_for_flat_ones():
+    image = torch.rand(2, 3, 32, 32, generator=torch.Generator().manual_seed(0))
+    torch.testing.assert_close(ssim(image, image), torch.ones(2))
+    a, b, c1 = 0.2, 0.6, 0.01**2
+    flat = ssim(torch.full((1, 3, 16, 16), a), torch.full((1, 3, 16, 16), b))
+    assert flat.item() == pytest.approx((2 * a * b + c1) / (a * a + b * b + c1), rel=1e-4)
+    assert ssim(image, image.flip(-1)).mean() < 0.5
+
+
+@pytest.fixture(scope="module")
+def held_out(tmp_path_factory):
+    return write_synthetic_dataset(tmp_path_factory.mktemp("val") / "data", episodes=2, length=7)
+
+
+def test_every_frame_after_the_first_is_predicted_once(held_out):
+    result = evaluate(trained_policy(), EpisodeReader(held_out), horizon=3)
+    assert result["clips"] == 4  # per episode of 7 frames: clips starting at 0 and 3
+    for name in ("psnr", "ssim"):
+        assert len(result[name]["per_step"]) == 3
+        assert result[name]["mean"] == pytest.approx(sum(result[name]["per_step"]) / 3)
+    assert -1 <= result["ssim"]["mean"] <= 1
+
+
+def test_cli_reports_metrics_and_says_when_lpips_is_unavailable(held_out, tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "lpips", None)  # as on a machine without the package
+    checkpoint = tmp_path / "ckpt"
+    trained_policy().save_pretrained(checkpoint)
+    output = tmp_path / "quality.json"
+    args = ["--policy-path", str(checkpoint), "--dataset-root", str(held_out), "--horizon", "2"]
+    main([*args, "--json", str(output)])
+    out = capsys.readouterr().out
+    assert "| step | PSNR | SSIM |" in out and "| mean |" in out
+    assert "6 clips; LPIPS not computed: the `lpips` package is not installed" in out
+    result = json.loads(output.read_text())
+    assert result["clips"] == 6 and "lpips" not in result
+
+
+def test_missing_dataset_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no LeRobotDataset"):
+        EpisodeReader(tmp_path / "nowhere")

@@ -1,0 +1,54 @@
+"""The results table: Wilson intervals and reading lerobot-eval's eval_info.json."""
+
+import json
+
+import pytest
+
+from lerobot_slotmpc.evaluation.report import format_table, main, rows, wilson_interval
+
+
+@pytest.mark.parametrize(
+    ("successes", "n", "expected"),
+    [(32, 50, (0.50, 0.76)), (0, 50, (0.00, 0.07)), (50, 50, (0.93, 1.00)), (9, 10, (0.60, 0.98))],
+)
+def test_wilson_interval_matches_known_values(successes, n, expected):
+    low, high = wilson_interval(successes, n)
+    assert (round(low, 2), round(high, 2)) == expected
+
+
+def test_wilson_interval_rejects_impossible_counts():
+    with pytest.raises(ValueError):
+        wilson_interval(3, 2)
+    with pytest.raises(ValueError):
+        wilson_interval(0, 0)
+
+
+def write_eval_dir(path, successes, planning_seconds=None):
+    path.mkdir()
+    info = {
+        "per_task": [{"task_group": "button-press-v3", "task_id": 0, "metrics": {"successes": successes}}]
+    }
+    (path / "eval_info.json").write_text(json.dumps(info))
+    if planning_seconds is not None:
+        lines = [json.dumps({"seconds": s, "batch_size": 1}) for s in planning_seconds]
+        (path / "planning_times.jsonl").write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_rows_count_successes_and_read_planning_times(tmp_path):
+    run = write_eval_dir(tmp_path / "gradient", [True] * 32 + [False] * 18, planning_seconds=[0.2, 0.4])
+    (row,) = rows("slot-mpc", run)
+    assert (row["task"], row["successes"], row["n"], row["rate"]) == ("button-press-v3", 32, 50, 0.64)
+    assert row["planning_ms"] == pytest.approx(300.0)
+    assert "| slot-mpc | button-press-v3 | 32/50 | 0.64 | [0.50, 0.76] | 300.0 |" in format_table([row])
+
+
+def test_cli_labels_runs_by_directory_and_says_when_planning_time_was_not_recorded(tmp_path, capsys):
+    run = write_eval_dir(tmp_path / "prior_only", [True, False])
+    main([str(run)])
+    assert "| prior_only | button-press-v3 | 1/2 | 0.50 | [0.09, 0.91] | n/a |" in capsys.readouterr().out
+
+
+def test_missing_eval_info_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="eval_info.json"):
+        rows("x", tmp_path)
