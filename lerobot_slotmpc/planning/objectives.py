@@ -1,0 +1,57 @@
+"""Planning objectives: the distance from the last predicted slots to the goal slots, after matching."""
+
+from collections.abc import Callable
+
+import torch.nn.functional as F  # noqa: N812
+from torch import Tensor
+
+from ..models import SceneModel
+from .matching import gather_matched, match_slots
+
+
+def squared_error(x: Tensor, target: Tensor) -> Tensor:
+    """Sum of squared differences over matched pairs (..., N, F) -> (...)."""
+    return (x - target).pow(2).sum((-2, -1))
+
+
+def cosine_distance(x: Tensor, target: Tensor) -> Tensor:
+    """Sum over matched pairs (..., N, F) of one minus their cosine similarity -> (...)."""
+    return (1 - F.cosine_similarity(x, target, dim=-1)).sum(-1)
+
+
+def iou_distance(x: Tensor, target: Tensor, eps: float = 1e-6) -> Tensor:
+    """Sum over matched soft masks (..., N, P) in [0, 1] of one minus their intersection over union -> (...)."""
+    intersection = (x * target).sum(-1)
+    union = (x + target - x * target).sum(-1)
+    return (1 - intersection / (union + eps)).sum(-1)
+
+
+# name -> (compare decoded slot masks instead of slots, distance between matched pairs)
+OBJECTIVES = {
+    "slot_l2": (False, squared_error),
+    "slot_cosine": (False, cosine_distance),
+    "mask_l2": (True, squared_error),
+    "mask_iou": (True, iou_distance),
+}
+
+
+def goal_cost(name: str, scene: SceneModel, goal_slots: Tensor) -> Callable[[Tensor], Tensor]:
+    """The planning cost toward `goal_slots` (B, N, D): predicted slots (B, S, N, D) -> (B, S), lower is better.
+
+    Predicted slots are matched to the goal slots in slot space; the distance is then taken between matched
+    slots ("slot_*") or between their decoded masks ("mask_*"), and is differentiable through the matched
+    pairs. The goal side is prepared once here.
+    """
+    on_masks, distance = OBJECTIVES[name]
+
+    def features(slots: Tensor) -> Tensor:  # (..., N, D) -> (..., N, F)
+        return scene.decode(slots).slot_masks.flatten(-3) if on_masks else slots
+
+    goal = goal_slots[:, None]
+    goal_features = features(goal)
+
+    def cost(predicted: Tensor) -> Tensor:
+        index = match_slots(predicted, goal)
+        return distance(features(predicted), gather_matched(goal_features, index))
+
+    return cost

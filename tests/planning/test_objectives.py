@@ -1,0 +1,45 @@
+"""Hungarian matching and the matched objectives."""
+
+import pytest
+import torch
+
+from lerobot_slotmpc.planning.matching import gather_matched, match_slots
+from lerobot_slotmpc.planning.objectives import OBJECTIVES, goal_cost
+
+
+def test_matching_recovers_a_permutation():
+    goal = torch.randn(3, 5, 8)
+    perm = torch.stack([torch.randperm(5) for _ in range(3)])
+    predicted = torch.take_along_dim(goal, perm[..., None], dim=1) + 0.01 * torch.randn(3, 5, 8)
+    index = match_slots(predicted, goal)
+    assert torch.equal(index, perm)
+    torch.testing.assert_close(gather_matched(goal, index), predicted, atol=0.05, rtol=0)
+
+
+def test_matching_broadcasts_one_goal_over_samples():
+    goal, predicted = torch.randn(2, 1, 4, 8), torch.randn(2, 6, 4, 8)
+    index = match_slots(predicted, goal)
+    assert index.shape == (2, 6, 4)
+    torch.testing.assert_close(index[1, 3], match_slots(predicted[1, 3], goal[1, 0]), rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("name", list(OBJECTIVES))
+def test_objective_ignores_slot_order(make_policy, encode, name):
+    policy = make_policy(objective=name)
+    predicted, goal = encode(policy)
+    predicted = predicted[:, None]  # (B, S=1, N, D)
+    perm = torch.randperm(goal.shape[1])
+    with torch.no_grad():
+        cost = goal_cost(name, policy.scene, goal)
+        reference = cost(predicted)
+        torch.testing.assert_close(cost(predicted[:, :, perm]), reference)
+        torch.testing.assert_close(goal_cost(name, policy.scene, goal[:, perm])(predicted), reference)
+    assert reference.shape == (2, 1) and (reference >= 0).all()
+
+
+def test_slot_cost_is_differentiable_through_matched_pairs():
+    goal = torch.randn(1, 4, 8)
+    predicted = goal[:, [2, 0, 3, 1]][:, None].clone() + 0.1
+    predicted.requires_grad_()
+    (grad,) = torch.autograd.grad(goal_cost("slot_l2", None, goal)(predicted).sum(), predicted)
+    torch.testing.assert_close(grad, torch.full_like(predicted, 0.2))
