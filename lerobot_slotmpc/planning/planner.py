@@ -1,15 +1,24 @@
 """The planner used by `select_action`: proposes an action sequence and optimises it toward the goal slots."""
 
+from collections.abc import Callable
+
+import torch
+from lerobot.utils.constants import ACTION
 from torch import Tensor
 
 from ..configuration_slot_mpc import SlotMPCConfig
 from ..models import ActionConditionedPredictor, SceneModel, SlotPolicy
+from .gradient import gradient_mpc
+from .mppi import EliteRule, mppi, shift
+from .objectives import goal_cost
+from .rollout import rollout_feedback
 
 
 class Planner:
-    """Holds the planning settings and the state carried between steps of an episode (warm starts).
+    """Holds the planning settings and the state carried between steps of an episode (MPPI's warm start).
 
-    It references the policy's modules; it owns no parameters.
+    It references the policy's modules; it owns no parameters. Each of the B problems of a batch is planned
+    independently of the others.
     """
 
     def __init__(
@@ -21,6 +30,7 @@ class Planner:
         prior: SlotPolicy,
     ):
         self.config, self.scene, self.dynamics, self.prior = config, scene, dynamics, prior
+        self._prev_mean: Tensor | None = None  # MPPI's last mean (B, H, A)
 
     @property
     def uses_prior(self) -> bool:
@@ -28,12 +38,85 @@ class Planner:
 
     def reset(self) -> None:
         """Forget the warm start of the previous episode."""
+        self._prev_mean = None
 
     def clip(self, actions: Tensor) -> Tensor:
         return actions.clamp(self.config.action_low, self.config.action_high)
 
+    @property
+    def action_dim(self) -> int:
+        return self.config.output_features[ACTION].shape[0]
+
+    def initial_action(self, slots: Tensor) -> Tensor:
+        """The initial plan's action (B, A) for slots (B, N, D): the policy prior's, or zeros."""
+        if self.config.plan_init == "policy":
+            return self.clip(self.prior(slots))
+        return slots.new_zeros(slots.shape[0], self.action_dim)
+
+    @torch.no_grad()
     def plan(self, slots: Tensor, goal_slots: Tensor) -> Tensor:
         """Plan from the current slots (B, N, D) toward the goal slots (B, N, D): actions (B, H, A)."""
         if self.config.planner == "none":
             return self.clip(self.prior(slots))[:, None]
-        raise NotImplementedError(f"planner '{self.config.planner}'")
+        if self.config.planner == "gradient":
+            return self._plan_gradient(slots, goal_slots)
+        return self._plan_mppi(slots, goal_slots)
+
+    @torch.no_grad()
+    def imagine(self, slots: Tensor, actions: Tensor) -> Tensor:
+        """The slots the dynamics expects after the plan's first action, (B, N, 1, D): time on dim 2, as
+        lerobot-eval concatenates `last_predicted_latents`."""
+        return self.dynamics.step(slots, actions[:, 0])[0][:, :, None]
+
+    def _plan_gradient(self, slots: Tensor, goal_slots: Tensor) -> Tensor:
+        config = self.config
+        # lerobot-eval plans under inference mode: leave it, on copies that autograd may record.
+        with torch.inference_mode(False), torch.enable_grad():
+            slots, goal_slots = slots.clone(), goal_slots.clone()
+            actions = gradient_mpc(
+                self.dynamics,
+                goal_cost(config.objective, self.scene, goal_slots),
+                self.initial_action,
+                slots,
+                horizon=config.gradient_horizon,
+                iterations=config.gradient_iterations,
+                step_size=config.gradient_step_size,
+                clip=self.clip,
+            )
+        return actions
+
+    def _plan_mppi(self, slots: Tensor, goal_slots: Tensor) -> Tensor:
+        config, batch = self.config, slots.shape[0]
+        cost = goal_cost(config.objective, self.scene, goal_slots)
+
+        def plan_cost(plans: Tensor) -> Tensor:  # (B, S, H, A) -> (B, S)
+            samples = plans.shape[1]
+            last = self.dynamics.rollout(slots.repeat_interleave(samples, dim=0), plans.flatten(0, 1))[:, -1]
+            return cost(last.unflatten(0, (batch, samples)))
+
+        fixed = self._prior_plans(slots, cost) if config.plan_init == "policy" else None
+        num_samples = config.mppi_samples - (0 if fixed is None else config.mppi_policy_samples)
+        if self._prev_mean is None:
+            mean = slots.new_zeros(batch, config.mppi_horizon, self.action_dim)
+        else:
+            mean = shift(self._prev_mean)
+        noise = torch.randn(batch, config.mppi_iterations, num_samples, *mean.shape[1:], device=slots.device)
+        race = torch.empty(batch, config.mppi_elites, device=slots.device).exponential_()
+        rule = EliteRule(
+            config.mppi_elites, config.mppi_temperature, config.mppi_min_std, config.mppi_max_std
+        )
+        std = torch.full_like(mean, config.mppi_max_std)  # never warm-started: a wide search every step
+        actions, self._prev_mean = mppi(
+            plan_cost, mean, std, noise, race, rule=rule, fixed=fixed, clip=self.clip
+        )
+        return actions
+
+    def _prior_plans(self, slots: Tensor, cost: Callable[[Tensor], Tensor]) -> tuple[Tensor, Tensor]:
+        """MPPI's policy-prior samples: plans (B, P, H, A) and costs (B, P), fixed across iterations.
+
+        The prior is deterministic, so its plan is rolled out and costed once and stands for all P samples.
+        """
+        copies = self.config.mppi_policy_samples
+        steps, last = rollout_feedback(self.dynamics, self.initial_action, slots, self.config.mppi_horizon)
+        plans = torch.stack(steps, dim=1)[:, None].expand(-1, copies, -1, -1)
+        return plans, cost(last[:, None]).expand(-1, copies)

@@ -1,0 +1,124 @@
+"""The planner inside the policy: gradient MPC improves its initial plan, inference mode, batch independence,
+reset, and the imagined frames for lerobot-eval's predicted-video hook."""
+
+import pytest
+import torch
+
+from lerobot_slotmpc.planning import decode_predicted_latents
+from lerobot_slotmpc.planning.gradient import descend
+from lerobot_slotmpc.planning.objectives import goal_cost
+from lerobot_slotmpc.planning.rollout import rollout_feedback
+
+from ..policy.helpers import random_observation
+
+PLANNERS = [
+    ("gradient", "policy"),
+    ("gradient", "zeros"),
+    ("mppi", "policy"),
+    ("mppi", "zeros"),
+    ("none", "policy"),
+]
+
+
+def final_cost(policy, slots, goal, actions):
+    with torch.no_grad():
+        cost = goal_cost(policy.config.objective, policy.scene, goal)
+        return cost(policy.dynamics.rollout(slots, actions)[:, -1:])[:, 0]
+
+
+@pytest.mark.parametrize("plan_init", ["policy", "zeros"])
+def test_gradient_mpc_lowers_the_objective_of_its_initial_plan(make_policy, encode, plan_init):
+    policy = make_policy(planner="gradient", plan_init=plan_init)
+    slots, goal = encode(policy)
+    planner = policy.planner
+    with torch.no_grad():
+        steps, _ = rollout_feedback(
+            policy.dynamics, planner.initial_action, slots, policy.config.gradient_horizon
+        )
+    initial = torch.stack(steps, dim=1)
+    planned = planner.plan(slots, goal)
+    assert planned.shape == initial.shape
+    assert (final_cost(policy, slots, goal, planned) < final_cost(policy, slots, goal, initial)).all()
+
+
+def test_descend_takes_clipped_gradient_steps():
+    target = torch.tensor([[[0.2, 3.0]]])
+    grad_of = lambda a: 2 * (a - target)  # noqa: E731
+    actions = torch.zeros(1, 1, 2)
+    planned = descend(
+        actions, grad_of(actions), grad_of, iterations=2, step_size=0.25, clip=lambda a: a.clamp(-1, 1)
+    )
+    # a1 = a0 - 0.5 (a0 - t) = (0.1, 1.5) -> clipped (0.1, 1.0); a2 = a1 - 0.5 (a1 - t) = (0.15, 2.0) -> (0.15, 1.0)
+    torch.testing.assert_close(planned, torch.tensor([[[0.15, 1.0]]]))
+
+
+@pytest.mark.parametrize(("planner", "plan_init"), PLANNERS)
+def test_select_action_plans_under_inference_mode(make_policy, planner, plan_init):
+    policy = make_policy(planner=planner, plan_init=plan_init)
+    observation = random_observation()
+    with torch.inference_mode():
+        for _ in range(2):
+            chunk = policy.predict_action_chunk(observation)
+    horizon = {"gradient": policy.config.gradient_horizon, "mppi": policy.config.mppi_horizon, "none": 1}
+    assert chunk.shape == (2, horizon[planner], 4)
+    assert chunk.abs().max() <= 1.0
+    assert all(p.grad is None for p in policy.parameters())
+
+
+@pytest.mark.parametrize("planner", ["gradient", "none"])
+def test_deterministic_planners_plan_each_element_as_if_alone(make_policy, encode, planner):
+    policy = make_policy(planner=planner)
+    slots, goal = encode(policy, batch=3)
+    batched = policy.planner.plan(slots, goal)
+    for b in range(3):
+        torch.testing.assert_close(policy.planner.plan(slots[b : b + 1], goal[b : b + 1]), batched[b : b + 1])
+
+
+def test_mppi_element_does_not_depend_on_the_others(make_policy, encode):
+    policy = make_policy(planner="mppi")
+    slots, goal = encode(policy)
+    other_slots, other_goal = encode(policy, seed=1)
+    plans = []
+    for second in (slice(1, 2), slice(0, 1)):  # element 0 planned next to two different second problems
+        torch.manual_seed(0)
+        both = policy.planner.plan(
+            torch.cat([slots[:1], other_slots[second]]), torch.cat([goal[:1], other_goal[second]])
+        )
+        plans.append(both)
+        policy.planner.reset()
+    torch.testing.assert_close(plans[0][0], plans[1][0])
+    assert not torch.allclose(plans[0][1], plans[1][1])
+
+
+def test_reset_restarts_the_warm_start_and_the_slot_tracking(make_policy):
+    policy = make_policy(planner="mppi")
+    observation = random_observation()
+
+    def act():
+        torch.manual_seed(0)
+        with torch.inference_mode():
+            return policy.select_action(observation)
+
+    first, warm = act(), act()
+    assert not torch.allclose(first, warm)  # the second step starts from the first step's mean and slots
+    policy.reset()
+    assert policy.planner._prev_mean is None
+    assert policy._slots is None and policy._goal_slots is None
+    torch.testing.assert_close(act(), first)
+
+
+def test_imagined_frames_follow_the_predicted_video_contract(make_policy, encode):
+    """lerobot-eval concatenates `last_predicted_latents` on dim 2 and decodes them to uint8 (T, H, W, 3)."""
+    policy = make_policy(planner="gradient")
+    slots, goal = encode(policy)
+    latents = []
+    with torch.inference_mode():
+        for _ in range(3):
+            actions = policy.planner.plan(slots, goal)
+            latents.append(policy.planner.imagine(slots, actions))
+            slots = latents[-1][:, :, 0]
+        video = decode_predicted_latents(policy.scene, torch.cat(latents, dim=2))
+        expected = policy.scene.decode(slots[:1]).image[0].clamp(0, 1).permute(1, 2, 0) * 255
+    assert latents[0].shape == (2, policy.config.num_slots, 1, policy.config.slot_dim)
+    assert video.shape == (3, 64, 64, 3) and video.dtype == torch.uint8
+    torch.testing.assert_close(video[-1].float(), expected.round(), atol=1, rtol=0)
