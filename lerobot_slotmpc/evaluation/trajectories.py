@@ -1,12 +1,15 @@
 """Reading recorded trajectories back from local LeRobotDatasets (built by `python -m dataset_builders`)."""
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from lerobot.utils.constants import ACTION, OBS_IMAGE
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGE
 from torch import Tensor
+
+from dataset_builders import load_episode_metadata
 
 
 class EpisodeReader:
@@ -30,10 +33,18 @@ class EpisodeReader:
     def num_episodes(self) -> int:
         return self.dataset.meta.total_episodes
 
+    def length(self, episode: int) -> int:
+        return self.dataset.meta.episodes[episode]["length"]
+
     def _column(self, episode: int, key: str) -> Tensor:
         bounds = self.dataset.meta.episodes[episode]
         rows = self.dataset.hf_dataset.select_columns(key)
         return torch.stack(rows[bounds["dataset_from_index"] : bounds["dataset_to_index"]][key])
+
+    def item(self, episode: int, step: int, key: str) -> Tensor:
+        """Value of `key` at frame `step` of `episode`."""
+        index = self.dataset.meta.episodes[episode]["dataset_from_index"] + step
+        return self.dataset.hf_dataset.select_columns(key)[index][key]
 
     def frames(self, episode: int) -> Tensor:
         return self._column(episode, self.image_key)
@@ -45,3 +56,58 @@ class EpisodeReader:
 def to_uint8_image(frame: Tensor) -> np.ndarray:
     """A (3, H, W) frame in [0, 1] as the simulator's uint8 (H, W, 3) array (exact for stored PNG frames)."""
     return (frame.permute(1, 2, 0) * 255).round().to(torch.uint8).numpy()
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """What restarting a recorded episode needs: its simulator seed, start state and actions."""
+
+    seed: int
+    start_state: np.ndarray
+    actions: np.ndarray  # (T, A) float32
+
+
+class EvaluationTrajectories:
+    """The expert trajectories of an evaluation split (``--kind expert --split eval``) of one task.
+
+    Frame ``t`` is the observation before action ``t`` (the dataset's convention), so a trajectory with ``T``
+    actions has its last frame, which shows the task solved, at step ``T - 1``: `num_steps` counts the steps
+    between a trajectory's first and last frames. Any other split, kind or task is refused, so an
+    evaluation can never run on training scenes.
+    """
+
+    def __init__(self, root: str | Path, suite: str, task: str):
+        self.reader = EpisodeReader(root)
+        try:
+            self._episodes = load_episode_metadata(self.reader.root)
+        except FileNotFoundError as error:
+            raise FileNotFoundError(
+                f"{self.reader.root} has no per-episode metadata (start states): build evaluation data with "
+                "`python -m dataset_builders`"
+            ) from error
+        found = {(e["suite"], e["task"], e["kind"], e["split"]) for e in self._episodes}
+        if found != {(suite, task, "expert", "eval")}:
+            described = ", ".join(f"{s}/{t} {k} {p}" for s, t, k, p in sorted(found)) or "no episodes"
+            raise ValueError(
+                f"{self.reader.root} holds {described}; evaluating {suite}/{task} needs its expert "
+                f"evaluation split: `python -m dataset_builders {suite} --task {task} --kind expert "
+                "--split eval --root DIR`"
+            )
+        meta = self.reader.dataset.meta
+        self.image_size = meta.features[OBS_IMAGE]["shape"][0]
+        self.action_dim = meta.features[ACTION]["shape"][0]
+        self.fps = meta.fps
+        self.description = str(meta.tasks.index[0])
+        self.num_steps = [self.reader.length(i) - 1 for i in range(len(self._episodes))]
+
+    def trajectory(self, index: int) -> Trajectory:
+        episode = self._episodes[index]
+        return Trajectory(episode["seed"], episode["start_state"], self.reader.actions(index).numpy())
+
+    def frame(self, index: int, step: int) -> np.ndarray:
+        """The recorded uint8 (H, W, 3) frame at `step` of trajectory `index`."""
+        return to_uint8_image(self.reader.item(index, step, OBS_IMAGE))
+
+    def system_state(self, index: int, step: int) -> np.ndarray:
+        """The recorded `Simulator.system_state()` at `step` of trajectory `index`."""
+        return self.reader.item(index, step, OBS_ENV_STATE).numpy()
