@@ -4,8 +4,8 @@ Importing this package registers the `slot_mpc` policy type with LeRobot.
 """
 
 from .configuration_slot_mpc import SlotMPCConfig
+from .envs import lerobot_envs  # registers the slotmpc_metaworld / slotmpc_robosuite env types
 from .modeling_slot_mpc import SlotMPCPolicy
 from .processor_slot_mpc import make_slot_mpc_pre_post_processors
-from .envs import lerobot_envs  # registers the slotmpc_metaworld / slotmpc_robosuite env types
 
 __all__ = ["SlotMPCConfig", "SlotMPCPolicy", "make_slot_mpc_pre_post_processors"]
