@@ -43,7 +43,10 @@ def test_gradient_mpc_lowers_the_objective_of_its_initial_plan(make_policy, enco
 
 def test_descend_takes_clipped_gradient_steps():
     target = torch.tensor([[[0.2, 3.0]]])
-    grad_of = lambda a: 2 * (a - target)  # noqa: E731
+
+    def grad_of(actions):  # of |actions - target|^2
+        return 2 * (actions - target)
+
     actions = torch.zeros(1, 1, 2)
     planned = descend(
         actions, grad_of(actions), grad_of, iterations=2, step_size=0.25, clip=lambda a: a.clamp(-1, 1)
