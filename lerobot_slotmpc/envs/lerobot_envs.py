@@ -59,9 +59,8 @@ class SlotMPCEnvConfig(EnvConfig):
                 f"dataset_builders {self.suite} --task {self.task} --kind expert --split eval --root DIR`"
             )
         trajectories = EvaluationTrajectories(self.dataset_root, self.suite, self.task)
-        select_episode(
-            0, trajectories.num_steps, self.protocol, self.subtrajectory_length
-        )  # fails if infeasible
+        # Raises now, rather than at the first reset, when no trajectory is long enough for the protocol.
+        select_episode(0, trajectories.num_steps, self.protocol, self.subtrajectory_length)
         size = trajectories.image_size
         self.fps = trajectories.fps
         self.features = {

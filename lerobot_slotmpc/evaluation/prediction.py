@@ -18,7 +18,7 @@ import torch.nn.functional as F  # noqa: N812
 from torch import Tensor
 
 from ..modeling_slot_mpc import SlotMPCPolicy
-from .trajectories import EpisodeReader
+from .trajectories import EpisodeReader, episode_metadata
 
 
 def psnr(prediction: Tensor, target: Tensor) -> Tensor:
@@ -85,6 +85,14 @@ def evaluate(
     """Mean PSNR / SSIM (/ LPIPS) per prediction step and overall on the clips of `reader`'s episodes."""
     if horizon < 1:
         raise ValueError(f"horizon must be at least 1, got {horizon}")
+    if reader.image_size != policy.config.image_size:
+        raise ValueError(
+            f"{reader.root} has {reader.image_size}x{reader.image_size} frames; this checkpoint expects "
+            f"{policy.config.image_size}x{policy.config.image_size}"
+        )
+    splits = {episode["split"] for episode in episode_metadata(reader.root) or []}
+    if "train" in splits:
+        raise ValueError(f"{reader.root} is training data; measure prediction quality on a val or eval split")
     device = next(policy.parameters()).device
     lpips_fn, lpips_note = load_lpips(str(device))
     metrics = {"psnr": psnr, "ssim": ssim} | ({"lpips": lpips_fn} if lpips_fn else {})

@@ -20,7 +20,7 @@ class EpisodeReader:
         if not (self.root / "meta" / "info.json").is_file():
             raise FileNotFoundError(
                 f"no LeRobotDataset at {self.root} (meta/info.json is missing); build one with "
-                "`python -m dataset_builders <suite> --task <task> --kind expert --split eval --root DIR`"
+                "`python -m dataset_builders`"
             )
         self.dataset = LeRobotDataset(f"local/{self.root.name}", root=self.root)
         if image_key not in self.dataset.features:
@@ -28,6 +28,7 @@ class EpisodeReader:
                 f"{self.root} has no '{image_key}' feature; it has {sorted(self.dataset.features)}"
             )
         self.image_key = image_key
+        self.image_size = self.dataset.features[image_key]["shape"][0]
 
     @property
     def num_episodes(self) -> int:
@@ -51,6 +52,14 @@ class EpisodeReader:
 
     def actions(self, episode: int) -> Tensor:
         return self._column(episode, ACTION)
+
+
+def episode_metadata(root: Path) -> list[dict] | None:
+    """`dataset_builders`' per-episode metadata of the dataset at `root`, or None for other datasets."""
+    try:
+        return load_episode_metadata(root)
+    except FileNotFoundError:
+        return None
 
 
 def to_uint8_image(frame: Tensor) -> np.ndarray:
@@ -78,13 +87,12 @@ class EvaluationTrajectories:
 
     def __init__(self, root: str | Path, suite: str, task: str):
         self.reader = EpisodeReader(root)
-        try:
-            self._episodes = load_episode_metadata(self.reader.root)
-        except FileNotFoundError as error:
+        self._episodes = episode_metadata(self.reader.root)
+        if self._episodes is None:
             raise FileNotFoundError(
                 f"{self.reader.root} has no per-episode metadata (start states): build evaluation data with "
                 "`python -m dataset_builders`"
-            ) from error
+            )
         found = {(e["suite"], e["task"], e["kind"], e["split"]) for e in self._episodes}
         if found != {(suite, task, "expert", "eval")}:
             described = ", ".join(f"{s}/{t} {k} {p}" for s, t, k, p in sorted(found)) or "no episodes"
@@ -94,7 +102,7 @@ class EvaluationTrajectories:
                 "--split eval --root DIR`"
             )
         meta = self.reader.dataset.meta
-        self.image_size = meta.features[OBS_IMAGE]["shape"][0]
+        self.image_size = self.reader.image_size
         self.action_dim = meta.features[ACTION]["shape"][0]
         self.fps = meta.fps
         self.description = str(meta.tasks.index[0])

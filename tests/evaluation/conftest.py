@@ -1,12 +1,16 @@
 """Fixtures for the evaluation tests: tiny expert evaluation splits (built by the real dataset builder) and
 tiny untrained-but-loadable slot_mpc checkpoints."""
 
+import shutil
+
+import pandas as pd
 import pytest
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION
 
 from dataset_builders.build import build
 from dataset_builders.config import BuildConfig
+from dataset_builders.metadata import EPISODES_FILE
 from lerobot_slotmpc import SlotMPCPolicy, make_slot_mpc_pre_post_processors
 from tests.policy.helpers import tiny_config
 
@@ -24,6 +28,15 @@ def build_eval_split(root, suite: str, task: str, episodes: int):
 def metaworld_eval(tmp_path_factory):
     """Two button-press-v3 expert evaluation trajectories."""
     return build_eval_split(tmp_path_factory.mktemp("metaworld") / "eval", "metaworld", "button-press-v3", 2)
+
+
+@pytest.fixture(scope="session")
+def metaworld_marked_train(metaworld_eval, tmp_path_factory):
+    """A copy of `metaworld_eval` whose metadata says it is a training split."""
+    root = shutil.copytree(metaworld_eval, tmp_path_factory.mktemp("metaworld") / "train")
+    episodes = pd.read_parquet(root / EPISODES_FILE).assign(split="train")
+    episodes.to_parquet(root / EPISODES_FILE, index=False)
+    return root
 
 
 @pytest.fixture(scope="session")

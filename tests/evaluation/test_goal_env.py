@@ -1,14 +1,10 @@
 """The goal-conditioned evaluation env and its LeRobot env configs, without lerobot-eval."""
 
-import shutil
-
 import numpy as np
-import pandas as pd
 import pytest
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 from lerobot.utils.constants import OBS_IMAGE
 
-from dataset_builders.metadata import EPISODES_FILE
 from lerobot_slotmpc import SlotMPCConfig
 from lerobot_slotmpc.envs.goal_env import RENDER_SCALE, GoalConditionedEnv
 from lerobot_slotmpc.envs.lerobot_envs import GOAL_IMAGE_KEY, SlotMPCMetaWorldEnv, SlotMPCRobosuiteEnv
@@ -129,16 +125,13 @@ def test_missing_evaluation_data_is_a_clear_error(tmp_path):
         SlotMPCMetaWorldEnv(task="button-press-v3", dataset_root=str(tmp_path / "missing"))
 
 
-def test_data_of_another_task_or_a_training_split_is_refused(metaworld_eval, tmp_path):
+def test_data_of_another_task_or_a_training_split_is_refused(metaworld_eval, metaworld_marked_train):
     with pytest.raises(
         ValueError, match="evaluating metaworld/lever-pull-v3 needs its expert evaluation split"
     ):
         SlotMPCMetaWorldEnv(task="lever-pull-v3", dataset_root=str(metaworld_eval))
-    relabelled = shutil.copytree(metaworld_eval, tmp_path / "train")
-    episodes = pd.read_parquet(relabelled / EPISODES_FILE).assign(split="train")
-    episodes.to_parquet(relabelled / EPISODES_FILE, index=False)
     with pytest.raises(ValueError, match="holds metaworld/button-press-v3 expert train"):
-        SlotMPCMetaWorldEnv(task="button-press-v3", dataset_root=str(relabelled))
+        SlotMPCMetaWorldEnv(task="button-press-v3", dataset_root=str(metaworld_marked_train))
 
 
 def test_dino_wm_subtrajectory_longer_than_every_trajectory_is_a_clear_error(metaworld_eval):

@@ -53,6 +53,15 @@ def test_cli_reports_metrics_and_says_when_lpips_is_unavailable(held_out, tmp_pa
     assert result["clips"] == 6 and "lpips" not in result
 
 
+def test_training_data_and_other_image_sizes_are_refused(metaworld_marked_train, held_out):
+    with pytest.raises(
+        ValueError, match="is training data; measure prediction quality on a val or eval split"
+    ):
+        evaluate(trained_policy(), EpisodeReader(metaworld_marked_train), horizon=2)
+    with pytest.raises(ValueError, match="has 64x64 frames; this checkpoint expects 32x32"):
+        evaluate(trained_policy(image_size=32), EpisodeReader(held_out), horizon=2)
+
+
 def test_missing_dataset_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no LeRobotDataset"):
         EpisodeReader(tmp_path / "nowhere")
