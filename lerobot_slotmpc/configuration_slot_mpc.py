@@ -102,6 +102,9 @@ class SlotMPCConfig(PreTrainedConfig):
     mppi_min_std: float = 0.05
     mppi_max_std: float = 2.0
     mppi_temperature: float = 1.0
+    # Keep the slots the planner expects after each executed action; lerobot-eval then writes
+    # <videos_dir>/pred_episode_<n>.mp4 (first environment of each batch) next to the real rollout.
+    save_predicted_video: bool = False
 
     def __post_init__(self):
         super().__post_init__()
@@ -123,6 +126,8 @@ class SlotMPCConfig(PreTrainedConfig):
             raise ValueError(
                 f"action_low ({self.action_low}) must be below action_high ({self.action_high})."
             )
+        if min(self.gradient_iterations, self.mppi_iterations, self.gradient_horizon, self.mppi_horizon) < 1:
+            raise ValueError("planner horizons and iteration counts must be at least 1.")
         if self.mppi_elites > self.mppi_samples or self.mppi_policy_samples > self.mppi_samples:
             raise ValueError("mppi_elites and mppi_policy_samples must not exceed mppi_samples.")
 

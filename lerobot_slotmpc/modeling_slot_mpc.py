@@ -8,7 +8,7 @@ from torch import Tensor, nn
 
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
-from .planning import Planner
+from .planning import Planner, decode_predicted_latents
 
 # Appended to the model card LeRobot writes when a checkpoint is pushed to the Hub.
 MODEL_CARD_NOTE = """
@@ -163,6 +163,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
         self._slots: Tensor | None = None
         self._goal: Tensor | None = None
         self._goal_slots: Tensor | None = None
+        self.last_predicted_latents: Tensor | None = None
         self.planner.reset()
 
     def _image(self, batch: dict[str, Tensor], key: str, what: str) -> Tensor:
@@ -194,7 +195,15 @@ class SlotMPCPolicy(PreTrainedPolicy):
         self._slots = self.scene.encode_frame(frame, self._slots)
         if self._goal is None or not torch.equal(goal, self._goal):
             self._goal, self._goal_slots = goal.clone(), self.scene.encode_frame(goal)
-        return self.planner.plan(self._slots, self._goal_slots)
+        actions = self.planner.plan(self._slots, self._goal_slots)
+        if self.config.save_predicted_video:
+            self.last_predicted_latents = self.planner.imagine(self._slots, actions)
+        return actions
+
+    @torch.no_grad()
+    def decode_predicted_latents(self, latents: Tensor) -> Tensor:
+        """lerobot-eval's predicted-video hook: latents (B, N, T, D) -> first env's frames, uint8 (T, H, W, 3)."""
+        return decode_predicted_latents(self.scene, latents)
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:

@@ -1,6 +1,10 @@
-"""Shared fixtures: a tiny synthetic LeRobotDataset and tiny model sizes for real lerobot-train runs."""
+"""Test-wide settings: offline Hub, headless MuJoCo, one torch thread (tiny models run fastest on one)."""
 
 import os
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+import torch  # noqa: E402
+
+torch.set_num_threads(1)

@@ -61,7 +61,7 @@ def test_padded_steps_do_not_count():
     torch.testing.assert_close(policy(batch)[0], loss)
 
 
-@pytest.mark.parametrize("planner", ["none"])
+@pytest.mark.parametrize("planner", ["none", "gradient", "mppi"])
 def test_save_load_gives_identical_outputs(tmp_path, planner):
     policy = trained_policy(planner=planner, stage="dynamics")
     policy.save_pretrained(tmp_path)
@@ -70,10 +70,12 @@ def test_save_load_gives_identical_outputs(tmp_path, planner):
     batch = training_batch(policy.config)
     torch.testing.assert_close(loaded(batch)[0], policy(batch)[0], rtol=0, atol=0)
     observation = random_observation()
-    for _ in range(2):  # the second step uses the slots tracked from the first
-        torch.testing.assert_close(
-            loaded.select_action(observation), policy.select_action(observation), rtol=0, atol=0
-        )
+    for step in range(2):  # the second step uses the slots tracked (and MPPI's warm start) from the first
+        actions = []
+        for model in (policy, loaded):
+            torch.manual_seed(step)  # the same MPPI draws for both
+            actions.append(model.select_action(observation))
+        torch.testing.assert_close(*actions, rtol=0, atol=0)
 
 
 def test_reset_forgets_tracked_slots_and_goal():
