@@ -40,8 +40,9 @@ class SlotMPCEnvConfig(EnvConfig):
     # Steps per episode; default: the simulator's episode limit (full) or 2 x subtrajectory_length (dino_wm).
     episode_length: int | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)  # filled from the evaluation dataset
+    # Keyed like the images lerobot-eval's --eval.recording writes (no "/" allowed in dataset features).
     features_map: dict[str, str] = field(
-        default_factory=lambda: {"action": ACTION, "pixels/frame": OBS_IMAGE, "pixels/goal": GOAL_IMAGE_KEY}
+        default_factory=lambda: {ACTION: ACTION, FRAME_KEY: OBS_IMAGE, GOAL_IMAGE_KEY: GOAL_IMAGE_KEY}
     )
 
     def __post_init__(self):
@@ -64,9 +65,9 @@ class SlotMPCEnvConfig(EnvConfig):
         size = trajectories.image_size
         self.fps = trajectories.fps
         self.features = {
-            "action": PolicyFeature(type=FeatureType.ACTION, shape=(trajectories.action_dim,)),
-            "pixels/frame": PolicyFeature(type=FeatureType.VISUAL, shape=(size, size, 3)),
-            "pixels/goal": PolicyFeature(type=FeatureType.VISUAL, shape=(size, size, 3)),
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(trajectories.action_dim,)),
+            FRAME_KEY: PolicyFeature(type=FeatureType.VISUAL, shape=(size, size, 3)),
+            GOAL_IMAGE_KEY: PolicyFeature(type=FeatureType.VISUAL, shape=(size, size, 3)),
         }
 
     @property
