@@ -114,9 +114,17 @@ class Planner:
     def _prior_plans(self, slots: Tensor, cost: Callable[[Tensor], Tensor]) -> tuple[Tensor, Tensor]:
         """MPPI's policy-prior samples: plans (B, P, H, A) and costs (B, P), fixed across iterations.
 
-        The prior is deterministic, so its plan is rolled out and costed once and stands for all P samples.
+        Each of the P samples rolls the prior out with its own Gaussian action noise of std `mppi_min_std`
+        (the prior is deterministic; identical copies would crowd the elites with one plan).
         """
-        copies = self.config.mppi_policy_samples
-        steps, last = rollout_feedback(self.dynamics, self.initial_action, slots, self.config.mppi_horizon)
-        plans = torch.stack(steps, dim=1)[:, None].expand(-1, copies, -1, -1)
-        return plans, cost(last[:, None]).expand(-1, copies)
+        config, (batch, copies) = self.config, (slots.shape[0], self.config.mppi_policy_samples)
+        noise = torch.randn(batch * copies, config.mppi_horizon, self.action_dim, device=slots.device)
+        steps_noise = iter((config.mppi_min_std * noise).unbind(dim=1))
+
+        def noisy_prior(state: Tensor) -> Tensor:
+            return self.clip(self.initial_action(state) + next(steps_noise))
+
+        repeated = slots.repeat_interleave(copies, dim=0)
+        steps, last = rollout_feedback(self.dynamics, noisy_prior, repeated, config.mppi_horizon)
+        plans = torch.stack(steps, dim=1).unflatten(0, (batch, copies))
+        return plans, cost(last.unflatten(0, (batch, copies)))

@@ -125,3 +125,18 @@ def test_imagined_frames_follow_the_predicted_video_contract(make_policy, encode
     assert latents[0].shape == (2, policy.config.num_slots, 1, policy.config.slot_dim)
     assert video.shape == (3, 64, 64, 3) and video.dtype == torch.uint8
     torch.testing.assert_close(video[-1].float(), expected.round(), atol=1, rtol=0)
+
+
+def test_mppi_prior_samples_are_distinct_noisy_rollouts_of_the_prior(make_policy, encode):
+    policy = make_policy(planner="mppi")
+    slots, goal = encode(policy)
+    cost = goal_cost(policy.config.objective, policy.scene, goal)
+    with torch.no_grad():
+        plans, costs = policy.planner._prior_plans(slots, cost)
+        prior_first = policy.planner.initial_action(slots)
+    copies = policy.config.mppi_policy_samples
+    assert plans.shape == (2, copies, policy.config.mppi_horizon, 4) and costs.shape == (2, copies)
+    assert not torch.allclose(plans[:, 0], plans[:, 1])
+    # the first step is the prior's action plus noise of std mppi_min_std
+    deviation = plans[:, :, 0] - prior_first[:, None]
+    assert deviation.abs().max() < 6 * policy.config.mppi_min_std
