@@ -10,15 +10,18 @@ def test_distribution_name_matches_lerobots_plugin_prefix():
     assert name.startswith("lerobot_policy_"), f"LeRobot skips distributions named {name!r}"
 
 
-def test_lerobot_discovers_the_policy_by_itself():
-    """In a fresh interpreter, LeRobot's own discovery (as lerobot-train runs it) registers `slot_mpc`."""
+def test_lerobot_discovers_the_policy_and_envs_by_itself():
+    """In a fresh interpreter, LeRobot's own discovery (as lerobot-train and lerobot-eval run it) registers
+    the `slot_mpc` policy and the `slotmpc_*` env types."""
     code = (
         "from lerobot.utils.import_utils import register_third_party_plugins\n"
         "from lerobot.configs.policies import PreTrainedConfig\n"
+        "from lerobot.envs.configs import EnvConfig\n"
         "assert 'slot_mpc' not in PreTrainedConfig.get_known_choices()\n"
         "register_third_party_plugins()\n"
-        "print(sorted(PreTrainedConfig.get_known_choices()))\n"
+        "print(sorted(PreTrainedConfig.get_known_choices()), sorted(EnvConfig.get_known_choices()))\n"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
-    assert "'slot_mpc'" in result.stdout
+    for name in ("'slot_mpc'", "'slotmpc_metaworld'", "'slotmpc_robosuite'"):
+        assert name in result.stdout
