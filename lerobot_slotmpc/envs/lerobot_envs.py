@@ -8,6 +8,7 @@ How the goal image reaches the policy: the env observes ``{"pixels": {"frame": .
 lerobot-eval's `preprocess_observation` turns into the float (B, 3, H, W) images ``observation.images.frame``
 and ``observation.images.goal``; the env preprocessor (`get_env_processors`) then renames the first to
 ``observation.image``, the key the training datasets use, so a checkpoint needs no ``--rename_map``.
+Which trajectory (and sub-trajectory) a seed selects: `lerobot_slotmpc.evaluation.protocols`.
 """
 
 from dataclasses import dataclass, field
