@@ -1,6 +1,7 @@
 """Slot-MPC: goal-conditioned model predictive control over object-centric slots, as a LeRobot policy.
 
-Importing this package registers the `slot_mpc` policy type with LeRobot.
+Importing this package registers the `slot_mpc` policy type and the `slotmpc_metaworld` /
+`slotmpc_robosuite` env types with LeRobot.
 """
 
 from .configuration_slot_mpc import SlotMPCConfig

@@ -105,6 +105,9 @@ class SlotMPCConfig(PreTrainedConfig):
     # Keep the slots the planner expects after each executed action; lerobot-eval then writes
     # <videos_dir>/pred_episode_<n>.mp4 (first environment of each batch) next to the real rollout.
     save_predicted_video: bool = False
+    # When set, select_action appends {"seconds", "batch_size"} per call to this JSON-lines file, e.g.
+    # <eval output_dir>/planning_times.jsonl, which `python -m lerobot_slotmpc.evaluation.report` reads.
+    planning_log: str | None = None
 
     def __post_init__(self):
         super().__post_init__()

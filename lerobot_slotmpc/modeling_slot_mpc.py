@@ -1,5 +1,9 @@
 """The Slot-MPC LeRobot policy: staged training of SAVi, cOCVP and the policy prior; planning in select_action."""
 
+import json
+import time
+from pathlib import Path
+
 import torch
 from huggingface_hub import ModelCard
 from lerobot.policies.pretrained import PreTrainedPolicy
@@ -176,12 +180,13 @@ class SlotMPCPolicy(PreTrainedPolicy):
             raise KeyError(
                 f"Slot-MPC needs the {what} under '{key}', but the observation has {sorted(batch)}.{hint}"
             )
-        image = batch[key]
-        expected = (3, self.config.image_size, self.config.image_size)
+        image, size = batch[key], self.config.image_size
+        expected = (3, size, size)
         if image.ndim != 4 or tuple(image.shape[1:]) != expected:
             raise ValueError(
-                f"The {what} '{key}' has shape {tuple(image.shape)}; this checkpoint expects (B, *{expected}). "
-                f"Render the environment at {self.config.image_size}x{self.config.image_size}."
+                f"The {what} '{key}' has shape {tuple(image.shape)}; this checkpoint expects "
+                f"(B, {', '.join(map(str, expected))}). Render the environment at {size}x{size} (slotmpc_* envs: "
+                f"build the evaluation dataset with --image-size {size})."
             )
         return image
 
@@ -208,4 +213,14 @@ class SlotMPCPolicy(PreTrainedPolicy):
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
         """Receding-horizon control: plan at every step and execute the first action (B, A)."""
-        return self.predict_action_chunk(batch)[:, 0]
+        start = time.perf_counter()
+        action = self.predict_action_chunk(batch)[:, 0]
+        if self.config.planning_log:
+            if action.is_cuda:
+                torch.cuda.synchronize(action.device)
+            record = {"seconds": time.perf_counter() - start, "batch_size": action.shape[0]}
+            log_path = Path(self.config.planning_log)
+            log_path.parent.mkdir(parents=True, exist_ok=True)
+            with open(log_path, "a") as log:
+                log.write(json.dumps(record) + "\n")
+        return action

@@ -1,6 +1,7 @@
 """The LeRobot policy contract: save/load, no batch mutation, fixed action scaling, clear input errors."""
 
 import copy
+import json
 
 import pytest
 import torch
@@ -153,3 +154,13 @@ def test_dataset_without_image_feature_is_a_clear_error(tmp_path):
     )
     assert result.returncode != 0
     assert "Slot-MPC needs the image feature 'observation.image'" in result.stderr
+
+
+def test_planning_log_records_every_call(tmp_path):
+    log = tmp_path / "eval" / "planning_times.jsonl"
+    policy = trained_policy(planner="gradient", planning_log=str(log))
+    for _ in range(3):
+        policy.select_action(random_observation(batch=2))
+    records = [json.loads(line) for line in log.read_text().splitlines()]
+    assert len(records) == 3
+    assert all(r["batch_size"] == 2 and r["seconds"] > 0 for r in records)
