@@ -1,0 +1,149 @@
+"""Building one dataset: parallel rollouts, in-order writing, a resumable staging area and the final move.
+
+While building, a sibling of the target directory, ``<root>.partial/``, holds:
+
+- ``build.json``: the rollout settings the cached episodes belong to;
+- ``episodes/``: every finished episode (one file per seed), kept across interrupted runs;
+- ``dataset/``: the LeRobotDataset being written, rebuilt from the cache at the start of every run.
+
+Workers roll out seeds in parallel; the main process consumes them in seed order, so the output does not
+depend on the number of workers. The dataset reaches ``root`` only after ``finalize()`` succeeded; then the
+partial directory is deleted. An interrupted build leaves ``root`` untouched and a rerun of the same command
+resumes from the cached episodes.
+"""
+
+import json
+import multiprocessing
+import shutil
+import sys
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+
+from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+from tqdm import tqdm
+
+from dataset_builders import rollout
+from dataset_builders.config import BuildConfig
+from dataset_builders.writer import DatasetWriter
+
+_KEY_FILE = "build.json"
+
+
+def build(config: BuildConfig) -> dict:
+    """Builds the dataset described by `config` at `config.root` and returns the build summary."""
+    root = config.root
+    if root.exists() and not config.overwrite:
+        raise FileExistsError(f"{root} already exists; pass --overwrite to replace it")
+    partial = root.with_name(root.name + ".partial")
+    _prepare_partial(partial, config)
+    staging = partial / "dataset"
+    shutil.rmtree(staging, ignore_errors=True)
+    writer = DatasetWriter(config, staging)
+    jobs = (
+        (
+            config.suite,
+            config.task,
+            config.image_size,
+            config.kind,
+            config.seed_of(i),
+            config.length,
+            partial / "episodes",
+        )
+        for i in range(config.max_attempts)
+    )
+    attempts = moved = 0
+    try:
+        with tqdm(
+            total=config.num_episodes, unit="ep", desc=f"{config.suite}/{config.task} {config.kind}"
+        ) as bar:
+            for episode in _ordered_map(rollout.load_or_rollout, jobs, config.workers):
+                attempts += 1
+                if config.kind == "expert" and not episode.success:
+                    bar.set_postfix(success=f"{len(writer.rows) / attempts:.2f}")
+                    continue
+                writer.add(episode)
+                moved += episode.object_moved
+                bar.update()
+                bar.set_postfix(
+                    success=f"{len(writer.rows) / attempts:.2f}", moved=f"{moved / len(writer.rows):.2f}"
+                )
+                if len(writer.rows) == config.num_episodes:
+                    break
+    except BaseException:
+        cached = len(list((partial / "episodes").glob("seed_*.npz")))
+        print(
+            f"build interrupted: {cached} episodes are cached in {partial}; rerun to resume", file=sys.stderr
+        )
+        raise
+    kept = len(writer.rows)
+    if kept < config.num_episodes:
+        raise RuntimeError(
+            f"the expert solved only {kept} of {attempts} episodes, fewer than the {config.num_episodes} requested"
+        )
+    summary = _summary(config, episode.info, attempts, kept, moved)
+    writer.finalize(summary)
+    if LeRobotDatasetMetadata(config.repo_id, root=staging).total_episodes != kept:
+        raise RuntimeError(f"the finalized dataset in {staging} does not hold {kept} episodes")
+    _move_into_place(staging, root)
+    shutil.rmtree(partial)
+    if config.push_to_hub:
+        LeRobotDataset(config.repo_id, root=root).push_to_hub()
+    return summary
+
+
+def _prepare_partial(partial: Path, config: BuildConfig) -> None:
+    """Creates the staging directory, or reuses it when it belongs to the same rollout settings."""
+    key = config.rollout_key()
+    key_file = partial / _KEY_FILE
+    if key_file.exists() and json.loads(key_file.read_text()) != key:
+        if not config.overwrite:
+            raise FileExistsError(
+                f"{partial} holds an unfinished build with other settings; delete it or pass --overwrite"
+            )
+        shutil.rmtree(partial)
+    partial.mkdir(parents=True, exist_ok=True)
+    key_file.write_text(json.dumps(key))
+
+
+def _move_into_place(staging: Path, root: Path) -> None:
+    old = root.with_name(root.name + ".old")
+    shutil.rmtree(old, ignore_errors=True)
+    if root.exists():
+        root.rename(old)
+    staging.rename(root)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _summary(config: BuildConfig, info: dict, attempts: int, kept: int, moved: int) -> dict:
+    return {
+        **config.rollout_key(),
+        "repo_id": config.repo_id,
+        "episodes": kept,
+        "attempts": attempts,
+        "seeds": [config.seed_of(0), config.seed_of(attempts - 1)],
+        "expert_success_rate": kept / attempts if config.kind == "expert" else None,
+        "object_moved_fraction": moved / kept,
+        "fps": info["fps"],
+        "camera": info["camera"],
+        "image_orientation": "upright",
+        "max_episode_steps": info["max_episode_steps"],
+        "task_description": info["description"],
+    }
+
+
+def _ordered_map(function: Callable, jobs: Iterable[tuple], workers: int) -> Iterator:
+    """`function(*job)` for each job, in order; with several workers, a few jobs ahead run in spawned processes."""
+    if workers == 1:
+        for job in jobs:
+            yield function(*job)
+        return
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(workers, initializer=rollout.init_worker) as pool:
+        pending = deque()
+        for job in jobs:
+            pending.append(pool.apply_async(function, job))
+            if len(pending) >= 2 * workers:
+                yield pending.popleft().get()
+        while pending:
+            yield pending.popleft().get()
