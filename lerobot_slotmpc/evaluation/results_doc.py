@@ -1,0 +1,208 @@
+"""Regenerate docs/results.md and its pictures from evaluation outputs, with no hand edits.
+
+    python -m lerobot_slotmpc.evaluation.results_doc MANIFEST.json --out docs/
+
+The manifest is a JSON object; relative paths in it are resolved against the manifest's folder.
+
+- ``rows`` (required, non-empty): one object per lerobot-eval run, giving the table's rows (one per task of
+  the run) and a section with how the run was produced:
+    - ``label``: the method column, e.g. ``"slot-mpc (gradient)"``;
+    - ``eval_dir``: the run's lerobot-eval ``--output_dir`` (``eval_info.json``, optional
+      ``planning_times.jsonl``);
+    - ``train_commands``: the exact commands that trained the evaluated checkpoint, in order;
+    - ``eval_commands`` (optional): the exact commands that produced ``eval_dir``;
+    - ``hardware``, ``training_time``: free text, e.g. ``"2-core CPU, no GPU"``, ``"2 h 10 min"``.
+- ``figures`` (optional): a list of objects, one per environment, each drawing a checkpoint on one episode:
+    - ``label``: the section heading and the PNG names (``slots_<label>.png``, ``rollout_<label>.png``);
+    - ``checkpoint``: a slot_mpc ``pretrained_model`` folder with trained SAVi and dynamics;
+    - ``dataset_root``: a local LeRobotDataset with the checkpoint's image feature and ``action``;
+    - ``episode`` (default 0), ``frames`` (default 6: frames of the slot decomposition, evenly spaced over
+      the episode), ``horizon`` (default 6: steps of the predicted rollout from the episode's first frame).
+
+Writes OUT/results.md, OUT/success.png (the table as a bar plot) and each figure's PNGs. The markdown holds
+no timestamps and only the paths written in the manifest, so the same inputs give the same file.
+"""
+
+import argparse
+import json
+import re
+import shlex
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from ..modeling_slot_mpc import SlotMPCPolicy
+from .figures import rollout_comparison, save_png, slot_decomposition, success_bar_plot
+from .prediction import predict_clip, psnr, ssim
+from .report import format_table, rows
+from .trajectories import EpisodeReader, episode_metadata
+
+ROW_KEYS = ("label", "eval_dir", "train_commands", "hardware", "training_time")
+FIGURE_KEYS = ("label", "checkpoint", "dataset_root")
+FIGURE_DEFAULTS = {"episode": 0, "frames": 6, "horizon": 6}
+SUCCESS_PLOT = "success.png"
+
+
+def file_stem(label: str) -> str:
+    """`label` as a file-name part: runs of other characters than letters, digits, '.', '_', '-' become '-'."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", label).strip("-")
+
+
+def require_keys(entry: dict, keys: tuple[str, ...], where: str) -> None:
+    missing = [key for key in keys if key not in entry]
+    if missing:
+        raise ValueError(f"{where} {entry.get('label', '')!r} lacks {', '.join(missing)}")
+
+
+def load_manifest(path: Path) -> dict:
+    """The manifest at `path`, checked, with the figure defaults filled in."""
+    manifest = json.loads(path.read_text())
+    if not manifest.get("rows"):
+        raise ValueError(f"{path}: 'rows' must list at least one lerobot-eval run")
+    for row in manifest["rows"]:
+        require_keys(row, ROW_KEYS, f"{path}: row")
+    figures = [FIGURE_DEFAULTS | entry for entry in manifest.get("figures", [])]
+    for entry in figures:
+        require_keys(entry, FIGURE_KEYS, f"{path}: figure")
+    stems = [file_stem(entry["label"]) for entry in figures]
+    if len(set(stems)) != len(stems):
+        raise ValueError(f"{path}: figure labels must give distinct file names, got {stems}")
+    return {"rows": manifest["rows"], "figures": figures}
+
+
+def shell_block(commands: list[str]) -> str:
+    return "```bash\n" + "\n".join(commands) + "\n```"
+
+
+def run_section(row: dict) -> str:
+    """How one table run was produced: its evaluation output, hardware, training time and commands."""
+    parts = [
+        f"### {row['label']}",
+        f"- evaluation output: `{row['eval_dir']}`\n- hardware: {row['hardware']}\n"
+        f"- training time: {row['training_time']}",
+        "Training:",
+        shell_block(row["train_commands"]),
+    ]
+    if row.get("eval_commands"):
+        parts += ["Evaluation:", shell_block(row["eval_commands"])]
+    return "\n\n".join(parts)
+
+
+def spaced_steps(length: int, count: int) -> list[int]:
+    """`count` (at most `length`) distinct steps evenly spaced over [0, length - 1]."""
+    return np.linspace(0, length - 1, min(count, length)).round().astype(int).tolist()
+
+
+@torch.no_grad()
+def slot_picture(policy: SlotMPCPolicy, frames: Tensor, steps: list[int]) -> np.ndarray:
+    """Slot decomposition of `frames[steps]`, with slots tracked through the episode up to the last step."""
+    slots = policy.scene.encode_video(frames[None, : steps[-1] + 1])[0, steps]
+    return slot_decomposition(frames[steps], policy.scene.decode(slots))
+
+
+@torch.no_grad()
+def rollout_picture(
+    policy: SlotMPCPolicy, frames: Tensor, actions: Tensor, horizon: int
+) -> tuple[np.ndarray, Tensor, Tensor]:
+    """Real versus predicted frames of steps 1..horizon from frame 0, and their PSNR and SSIM per step."""
+    if len(frames) <= horizon:
+        raise ValueError(f"a rollout of horizon {horizon} needs more than {len(frames)} frames")
+    predicted = predict_clip(policy, frames[None, : horizon + 1], actions[None, :horizon])[0]
+    real = frames[1 : horizon + 1]
+    return rollout_comparison(real, predicted), psnr(predicted, real), ssim(predicted, real)
+
+
+def metric_table(psnrs: Tensor, ssims: Tensor) -> str:
+    """PSNR and SSIM per prediction step as a Markdown table with one column per step."""
+    steps = range(1, len(psnrs) + 1)
+    return "\n".join(
+        [
+            "| step | " + " | ".join(str(step) for step in steps) + " |",
+            "| --- " * (len(psnrs) + 1) + "|",
+            "| PSNR (dB) | " + " | ".join(f"{value:.2f}" for value in psnrs.tolist()) + " |",
+            "| SSIM | " + " | ".join(f"{value:.3f}" for value in ssims.tolist()) + " |",
+        ]
+    )
+
+
+def split_of(root: Path, episode: int) -> str | None:
+    """The `dataset_builders` split of `episode`, or None for other datasets."""
+    episodes = episode_metadata(root)
+    return episodes[episode]["split"] if episodes else None
+
+
+def figure_section(entry: dict, base: Path, out: Path) -> str:
+    """Draw one figures entry into `out` and return its Markdown."""
+    policy = SlotMPCPolicy.from_pretrained(base / entry["checkpoint"]).to("cpu").eval()
+    policy.require_trained(("savi", "dynamics"), "Drawing slot decompositions and predicted rollouts")
+    reader = EpisodeReader(base / entry["dataset_root"], policy.config.image_key)
+    episode = entry["episode"]
+    if not 0 <= episode < reader.num_episodes:
+        raise ValueError(f"{reader.root} has {reader.num_episodes} episodes; there is no episode {episode}")
+    frames, actions = reader.frames(episode), reader.actions(episode)
+    steps = spaced_steps(len(frames), entry["frames"])
+    rollout, psnrs, ssims = rollout_picture(policy, frames, actions, entry["horizon"])
+    stem = file_stem(entry["label"])
+    save_png(slot_picture(policy, frames, steps), out / f"slots_{stem}.png")
+    save_png(rollout, out / f"rollout_{stem}.png")
+    split = split_of(reader.root, episode)
+    source = f"episode {episode} of `{entry['dataset_root']}`" + (f" ({split} split)" if split else "")
+    return "\n\n".join(
+        [
+            f"### {entry['label']}",
+            f"Checkpoint `{entry['checkpoint']}` on {source}.",
+            f"Slot decomposition of frames {', '.join(map(str, steps))} (one row each): the input frame, its "
+            "reconstruction, then per slot its mask and its masked RGB.",
+            f"![Slot decomposition, {entry['label']}](slots_{stem}.png)",
+            f"Predicted versus real rollout: the top row is the recorded frames 1 to {entry['horizon']}, the "
+            "bottom row the frames decoded from the dynamics model's rollout of frame 0's slots under the "
+            "recorded actions.",
+            f"![Predicted versus real rollout, {entry['label']}](rollout_{stem}.png)",
+            "PSNR and SSIM of each predicted frame against the recorded one:",
+            metric_table(psnrs, ssims),
+        ]
+    )
+
+
+def write_document(manifest_path: Path, out: Path, command: str) -> Path:
+    """Write OUT/results.md and its PNGs from the manifest; returns the markdown's path."""
+    manifest = load_manifest(manifest_path)
+    base = manifest_path.parent
+    out.mkdir(parents=True, exist_ok=True)
+    table = [row for run in manifest["rows"] for row in rows(run["label"], base / run["eval_dir"])]
+    save_png(success_bar_plot(table), out / SUCCESS_PLOT)
+    sections = [
+        "# Results",
+        f"Generated from evaluation outputs by `{command}`; edit the manifest and rerun it rather than "
+        "editing this file.",
+        "## Success rates",
+        format_table(table),
+        "Successes over each run's lerobot-eval episodes with Wilson 95% intervals; planning time is the mean "
+        "per step of the policy's planning log (n/a where the run kept none).",
+        f"![Success rates with Wilson 95% intervals]({SUCCESS_PLOT})",
+        "## How each run was produced",
+        *(run_section(run) for run in manifest["rows"]),
+    ]
+    if manifest["figures"]:
+        sections.append("## Slot decompositions and predicted rollouts")
+        sections += [figure_section(entry, base, out) for entry in manifest["figures"]]
+    path = out / "results.md"
+    path.write_text("\n\n".join(sections) + "\n")
+    return path
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("manifest", type=Path, help="the manifest JSON (schema: this module's docstring)")
+    parser.add_argument("--out", type=Path, default=Path("docs"), help="folder for results.md and its PNGs")
+    args = parser.parse_args(argv)
+    command = shlex.join(["python", "-m", "lerobot_slotmpc.evaluation.results_doc", *argv])
+    print(f"wrote {write_document(args.manifest, args.out, command)}")
+
+
+if __name__ == "__main__":
+    main()

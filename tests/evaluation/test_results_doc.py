@@ -1,0 +1,105 @@
+"""docs/results.md regenerated from a tiny fake lerobot-eval output, a random-weight checkpoint and a synthetic
+dataset; the pictures' layout on known inputs."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from PIL import Image
+
+from lerobot_slotmpc.evaluation.figures import PALETTE, slot_decomposition, success_bar_plot
+from lerobot_slotmpc.evaluation.report import rows
+from lerobot_slotmpc.evaluation.results_doc import load_manifest, main
+from lerobot_slotmpc.models.blocks import SceneDecoding
+from tests.evaluation.test_report import write_eval_dir
+from tests.policy.helpers import trained_policy, write_synthetic_dataset
+
+TILE = 64 + 2  # a 64x64 frame and the gap after it
+
+
+@pytest.fixture(scope="module")
+def manifest(tmp_path_factory):
+    """A manifest (with paths relative to its folder) over two fake runs and one figures entry."""
+    root = tmp_path_factory.mktemp("results")
+    write_eval_dir(root / "gradient", [True] * 32 + [False] * 18, planning_seconds=[0.2, 0.4])
+    write_eval_dir(root / "prior", [True, False])
+    trained_policy().save_pretrained(root / "ckpt")
+    write_synthetic_dataset(root / "data", episodes=1, length=7)
+    commands = {"hardware": "2-core CPU", "training_time": "3 min"}
+    content = {
+        "rows": [
+            {"label": "slot-mpc", "eval_dir": "gradient", "train_commands": ["lerobot-train --steps=2"]}
+            | commands
+            | {"eval_commands": ["lerobot-eval --eval.n_episodes=50"]},
+            {"label": "prior only", "eval_dir": "prior", "train_commands": ["lerobot-train --steps=1"]}
+            | commands,
+        ],
+        "figures": [{"label": "synthetic scene", "checkpoint": "ckpt", "dataset_root": "data", "frames": 3}],
+    }
+    path = root / "manifest.json"
+    path.write_text(json.dumps(content))
+    return path
+
+
+@pytest.fixture(scope="module")
+def generated(manifest):
+    out = manifest.parent / "docs"
+    main([str(manifest), "--out", str(out)])
+    return out
+
+
+def test_document_holds_the_table_the_commands_and_relative_picture_links(manifest, generated):
+    text = (generated / "results.md").read_text()
+    assert "| slot-mpc | button-press-v3 | 32/50 | 0.64 | [0.50, 0.76] | 300.0 |" in text
+    assert "| prior only | button-press-v3 | 1/2 | 0.50 | [0.09, 0.91] | n/a |" in text
+    assert f"python -m lerobot_slotmpc.evaluation.results_doc {manifest} --out {generated}" in text
+    assert "```bash\nlerobot-train --steps=2\n```\n\nEvaluation:\n\n```bash\nlerobot-eval" in text
+    assert "- hardware: 2-core CPU\n- training time: 3 min" in text
+    assert "Checkpoint `ckpt` on episode 0 of `data`." in text
+    assert "frames 0, 3, 6 (one row each)" in text
+    assert "| PSNR (dB) |" in text and "| SSIM |" in text
+    for name in ("success.png", "slots_synthetic-scene.png", "rollout_synthetic-scene.png"):
+        assert f"]({name})" in text
+
+
+def test_pictures_have_the_layout_of_their_contents(generated):
+    num_slots = trained_policy().config.num_slots
+    shapes = {p.name: np.asarray(Image.open(p)).shape for p in generated.glob("*.png")}
+    assert shapes["slots_synthetic-scene.png"] == (3 * TILE - 2, (2 + 2 * num_slots) * TILE - 2, 3)
+    assert shapes["rollout_synthetic-scene.png"] == (2 * TILE - 2, 6 * TILE - 2, 3)
+    height, width, _ = shapes["success.png"]
+    assert height == 300 and 120 < width < 400
+
+
+def test_regenerating_gives_identical_markdown_and_pictures(manifest, generated):
+    before = {p.name: p.read_bytes() for p in generated.iterdir()}
+    main([str(manifest), "--out", str(generated)])
+    assert {p.name: p.read_bytes() for p in generated.iterdir()} == before
+
+
+def test_incomplete_manifests_are_refused(tmp_path):
+    path = tmp_path / "manifest.json"
+    path.write_text(json.dumps({"rows": [{"label": "x", "eval_dir": "x"}]}))
+    with pytest.raises(ValueError, match="row 'x' lacks train_commands, hardware, training_time"):
+        load_manifest(path)
+    path.write_text(json.dumps({"rows": []}))
+    with pytest.raises(ValueError, match="'rows' must list at least one"):
+        load_manifest(path)
+
+
+def test_bars_are_as_tall_as_their_rates(tmp_path):
+    table = rows("a", write_eval_dir(tmp_path / "a", [True] * 16 + [False] * 34))
+    table += rows("b", write_eval_dir(tmp_path / "b", [True] * 32 + [False] * 18))
+    plot = success_bar_plot(table)
+    area = [np.all(plot == colour, axis=-1).sum() for colour in PALETTE[:2]]
+    assert area[1] / area[0] == pytest.approx(2, rel=0.1)
+
+
+def test_slot_decomposition_shows_frame_reconstruction_then_mask_and_masked_rgb_per_slot():
+    frame = torch.full((1, 3, 4, 4), 0.2)
+    rgb = torch.stack([torch.full((3, 4, 4), 0.6), torch.full((3, 4, 4), 0.8)])[None]
+    masks = torch.stack([torch.ones(1, 4, 4), torch.zeros(1, 4, 4)])[None]
+    grid = slot_decomposition(frame, SceneDecoding(2 * frame, rgb, masks))
+    tiles = [grid[0, 6 * j, 0] for j in range(6)]  # 4-pixel tiles, 2-pixel gaps
+    assert [int(t) for t in tiles] == [51, 102, 255, 153, 0, 0]
