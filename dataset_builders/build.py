@@ -28,6 +28,8 @@ from dataset_builders.config import BuildConfig
 from dataset_builders.writer import DatasetWriter
 
 _KEY_FILE = "build.json"
+# tqdm's default bar, but always in episodes per second (tqdm switches to seconds per episode below 1 ep/s).
+_BAR = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}, {rate_noinv_fmt}{postfix}]"
 
 
 def build(config: BuildConfig) -> dict:
@@ -40,36 +42,8 @@ def build(config: BuildConfig) -> dict:
     staging = partial / "dataset"
     shutil.rmtree(staging, ignore_errors=True)
     writer = DatasetWriter(config, staging)
-    jobs = (
-        (
-            config.suite,
-            config.task,
-            config.image_size,
-            config.kind,
-            config.seed_of(i),
-            config.length,
-            partial / "episodes",
-        )
-        for i in range(config.max_attempts)
-    )
-    attempts = moved = 0
     try:
-        with tqdm(
-            total=config.num_episodes, unit="ep", desc=f"{config.suite}/{config.task} {config.kind}"
-        ) as bar:
-            for episode in _ordered_map(rollout.load_or_rollout, jobs, config.workers):
-                attempts += 1
-                if config.kind == "expert" and not episode.success:
-                    bar.set_postfix(success=f"{len(writer.rows) / attempts:.2f}")
-                    continue
-                writer.add(episode)
-                moved += episode.object_moved
-                bar.update()
-                bar.set_postfix(
-                    success=f"{len(writer.rows) / attempts:.2f}", moved=f"{moved / len(writer.rows):.2f}"
-                )
-                if len(writer.rows) == config.num_episodes:
-                    break
+        attempts, moved, info = _write_episodes(config, writer, partial / "episodes")
     except BaseException:
         cached = len(list((partial / "episodes").glob("seed_*.npz")))
         print(
@@ -79,9 +53,9 @@ def build(config: BuildConfig) -> dict:
     kept = len(writer.rows)
     if kept < config.num_episodes:
         raise RuntimeError(
-            f"the expert solved only {kept} of {attempts} episodes, fewer than the {config.num_episodes} requested"
+            f"the expert solved only {kept} of {attempts} episodes; {config.num_episodes} requested"
         )
-    summary = _summary(config, episode.info, attempts, kept, moved)
+    summary = _summary(config, info, attempts, kept, moved)
     writer.finalize(summary)
     if LeRobotDatasetMetadata(config.repo_id, root=staging).total_episodes != kept:
         raise RuntimeError(f"the finalized dataset in {staging} does not hold {kept} episodes")
@@ -90,6 +64,40 @@ def build(config: BuildConfig) -> dict:
     if config.push_to_hub:
         LeRobotDataset(config.repo_id, root=root).push_to_hub()
     return summary
+
+
+def _write_episodes(config: BuildConfig, writer: DatasetWriter, cache_dir: Path) -> tuple[int, int, dict]:
+    """Rolls out (or loads) episodes in seed order and writes the kept ones; returns attempts, how many kept
+    episodes moved an object, and the simulator facts of the last episode."""
+    jobs = (
+        (
+            config.suite,
+            config.task,
+            config.image_size,
+            config.kind,
+            config.seed_of(i),
+            config.length,
+            cache_dir,
+        )
+        for i in range(config.max_attempts)
+    )
+    attempts = moved = 0
+    description = f"{config.suite}/{config.task} {config.kind}"
+    with tqdm(total=config.num_episodes, desc=description, unit="ep", bar_format=_BAR) as bar:
+        for episode in _ordered_map(rollout.load_or_rollout, jobs, config.workers):
+            attempts += 1
+            if episode.success or config.kind == "random":
+                writer.add(episode)
+                moved += episode.object_moved
+                bar.update()
+            kept = len(writer.rows)
+            stats = {"moved": f"{moved / max(kept, 1):.2f}"}  # fraction of kept episodes that moved an object
+            if config.kind == "expert":
+                stats["expert_success"] = f"{kept / attempts:.2f}"
+            bar.set_postfix(stats)
+            if kept == config.num_episodes:
+                break
+    return attempts, moved, episode.info
 
 
 def _prepare_partial(partial: Path, config: BuildConfig) -> None:

@@ -120,7 +120,7 @@ class EpisodeCache:
         self.directory.mkdir(parents=True, exist_ok=True)
         arrays = {key: value for key, value in asdict(episode).items() if isinstance(value, np.ndarray)}
         meta = {key: value for key, value in asdict(episode).items() if key not in arrays}
-        temporary = self._path(episode.seed).with_suffix(".tmp.npz")
+        temporary = self.directory / f"tmp_{self._path(episode.seed).name}"  # np.savez keeps the .npz suffix
         np.savez_compressed(temporary, meta=json.dumps(meta), **arrays)
         os.replace(temporary, self._path(episode.seed))
 

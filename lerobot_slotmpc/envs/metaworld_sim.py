@@ -54,6 +54,11 @@ class MetaWorldSimulator(Simulator):
         mujoco.mj_forward(self._model, self._data)
         return self.render()
 
+    def restore(self, seed: int, state: np.ndarray) -> np.ndarray:
+        frame = super().restore(seed, state)
+        self.observation = self._env._get_obs()  # the experts read the restored state from here
+        return frame
+
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, dict]:
         self.observation, reward, _, _, info = self._env.step(np.asarray(action, dtype=np.float32))
         return self.render(), float(reward), bool(info["success"]), info
