@@ -5,6 +5,8 @@ import json
 import os
 import sys
 
+from dataset_builders import rollout
+from dataset_builders.build import build
 from dataset_builders.config import (
     DEFAULT_EPISODES,
     KINDS,
@@ -57,12 +59,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     try:
-        config = BuildConfig(**vars(args))
-        from dataset_builders.build import build
-
-        summary = build(config)
+        summary = build(BuildConfig(**vars(args)))
     except (ValueError, FileExistsError) as error:
         parser.error(str(error))
+    finally:
+        rollout.close_simulators()  # in-process simulators (--workers 1): free their GL contexts before exit
     print(json.dumps(summary, indent=2))
     return 0
 
