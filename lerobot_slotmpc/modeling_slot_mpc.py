@@ -51,6 +51,20 @@ def build_scene_model(config: SlotMPCConfig) -> SceneModel:
     )
 
 
+# Model keyword argument -> config field suffix, for the `predictor_*` and `policy_*` transformer sizes.
+TRANSFORMER_FIELDS = {
+    "token_dim": "token_dim",
+    "num_layers": "layers",
+    "num_heads": "heads",
+    "head_dim": "head_dim",
+    "mlp_dim": "mlp_dim",
+}
+
+
+def transformer_sizes(config: SlotMPCConfig, prefix: str) -> dict[str, int]:
+    return {arg: getattr(config, f"{prefix}_{field}") for arg, field in TRANSFORMER_FIELDS.items()}
+
+
 def masked_mse(prediction: Tensor, target: Tensor, valid: Tensor) -> Tensor:
     """Mean squared error over the (B, T) entries where `valid` is True, each averaged over its own dims."""
     per_step = (prediction - target).pow(2).flatten(2).mean(-1)
@@ -73,24 +87,9 @@ class SlotMPCPolicy(PreTrainedPolicy):
         self.config = config
         self.scene = build_scene_model(config)
         action_dim = config.output_features[ACTION].shape[0]
-        self.dynamics = ActionConditionedPredictor(
-            slot_dim=self.scene.slot_dim,
-            action_dim=action_dim,
-            token_dim=config.predictor_token_dim,
-            num_layers=config.predictor_layers,
-            num_heads=config.predictor_heads,
-            head_dim=config.predictor_head_dim,
-            mlp_dim=config.predictor_mlp_dim,
-        )
-        self.prior = SlotPolicy(
-            slot_dim=self.scene.slot_dim,
-            action_dim=action_dim,
-            token_dim=config.policy_token_dim,
-            num_layers=config.policy_layers,
-            num_heads=config.policy_heads,
-            head_dim=config.policy_head_dim,
-            mlp_dim=config.policy_mlp_dim,
-        )
+        io = {"slot_dim": self.scene.slot_dim, "action_dim": action_dim}
+        self.dynamics = ActionConditionedPredictor(**io, **transformer_sizes(config, "predictor"))
+        self.prior = SlotPolicy(**io, **transformer_sizes(config, "policy"))
         # One flag per stage, saved with the weights: which modules have been trained so far.
         self.register_buffer("trained_stages", torch.zeros(len(STAGES), dtype=torch.bool))
         for module in self._modules_of_other_stages():
