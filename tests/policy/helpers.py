@@ -128,6 +128,13 @@ def lerobot_train(output_dir: Path, dataset_root: Path, *policy_args: str, steps
     return subprocess.run(command, capture_output=True, text=True, timeout=600)
 
 
+def train_from_scratch(tmp_path: Path, *policy_args: str, with_image: bool = True):
+    """One `lerobot-train` step of a fresh tiny slot_mpc policy on a one-episode synthetic dataset."""
+    root = write_synthetic_dataset(tmp_path / "data", episodes=1, with_image=with_image)
+    fresh = ["--policy.type=slot_mpc", "--policy.push_to_hub=false", *tiny_cli_overrides()]
+    return lerobot_train(tmp_path / "out", root, *fresh, *policy_args, steps=1)
+
+
 def checkpoint(output_dir: Path) -> Path:
     return output_dir / "checkpoints" / "last" / "pretrained_model"
 

@@ -8,14 +8,7 @@ import torch
 
 from lerobot_slotmpc import SlotMPCPolicy, make_slot_mpc_pre_post_processors
 
-from .helpers import (
-    lerobot_train,
-    random_observation,
-    tiny_cli_overrides,
-    tiny_config,
-    trained_policy,
-    write_synthetic_dataset,
-)
+from .helpers import random_observation, tiny_config, train_from_scratch, trained_policy
 
 
 def training_batch(config, batch=2, seed=0) -> dict[str, torch.Tensor]:
@@ -143,15 +136,7 @@ def test_wrongly_sized_goal_image_is_a_clear_error():
 
 @pytest.mark.slow
 def test_dataset_without_image_feature_is_a_clear_error(tmp_path):
-    root = write_synthetic_dataset(tmp_path / "data", episodes=1, with_image=False)
-    result = lerobot_train(
-        tmp_path / "out",
-        root,
-        "--policy.type=slot_mpc",
-        "--policy.push_to_hub=false",
-        *tiny_cli_overrides(),
-        steps=1,
-    )
+    result = train_from_scratch(tmp_path, with_image=False)
     assert result.returncode != 0
     assert "Slot-MPC needs the image feature 'observation.image'" in result.stderr
 

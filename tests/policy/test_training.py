@@ -10,6 +10,7 @@ from .helpers import (
     lerobot_train,
     random_observation,
     tiny_cli_overrides,
+    train_from_scratch,
     write_synthetic_dataset,
 )
 
@@ -69,16 +70,7 @@ def test_final_checkpoint_acts_within_bounds(chained_runs):
 
 
 def test_stage_without_prerequisite_fails_clearly(tmp_path):
-    root = write_synthetic_dataset(tmp_path / "data", episodes=1)
-    result = lerobot_train(
-        tmp_path / "out",
-        root,
-        "--policy.type=slot_mpc",
-        "--policy.push_to_hub=false",
-        "--policy.stage=dynamics",
-        *tiny_cli_overrides(),
-        steps=1,
-    )
+    result = train_from_scratch(tmp_path, "--policy.stage=dynamics")
     assert result.returncode != 0
     assert "Training stage 'dynamics' needs trained savi weights" in result.stderr
 
