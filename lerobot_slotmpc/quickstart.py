@@ -129,6 +129,10 @@ def main() -> None:
     for name, default in vars(Sizes()).items():
         parser.add_argument(f"--{name.replace('_', '-')}", type=int, default=default)
     args = parser.parse_args()
+    if not (REPO / "configs" / "cpu" / TASK).is_dir():
+        sys.exit(
+            f"configs/cpu/{TASK} not found under {REPO}: run the main job from a lerobot-slotmpc checkout."
+        )
     sizes = Sizes(**{name: getattr(args, name) for name in vars(Sizes())})
     out = args.output.resolve()
     data, train_dir, log_dir = out / "data", out / "train", out / "logs"
