@@ -192,8 +192,11 @@ class SlotMPCPolicy(PreTrainedPolicy):
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
         """Observe the current frame and plan toward the goal: the planned actions (B, H, A)."""
-        needed = PREREQUISITES["policy"] + (("policy",) if self.planner.uses_prior else ())
-        self.require_trained(tuple(dict.fromkeys(needed)), f"Planning with planner '{self.config.planner}'")
+        if self._slots is None:  # an episode's first step: check once that planning has what it needs
+            needed = PREREQUISITES["policy"] + (("policy",) if self.planner.uses_prior else ())
+            self.require_trained(
+                tuple(dict.fromkeys(needed)), f"Planning with planner '{self.config.planner}'"
+            )
         frame = self._image(batch, self.config.image_key, "current frame")
         goal = self._image(batch, self.config.goal_image_key, "goal image")
         self._slots = self.scene.encode_frame(frame, self._slots)
