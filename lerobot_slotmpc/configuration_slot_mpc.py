@@ -1,11 +1,12 @@
 """Configuration of the Slot-MPC policy (`--policy.type=slot_mpc`)."""
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
+from lerobot.configs import PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig, LRSchedulerConfig
-from lerobot.utils.constants import OBS_IMAGE, OBS_IMAGES
+
+from .goal_image import GoalImageConfig
 
 STAGES = ("savi", "dynamics", "policy")
 SCENE_MODELS = ("savi", "autoencoder")
@@ -16,32 +17,16 @@ OBJECTIVES = ("slot_l2", "slot_cosine", "mask_l2", "mask_iou")
 
 @PreTrainedConfig.register_subclass("slot_mpc")
 @dataclass
-class SlotMPCConfig(PreTrainedConfig):
+class SlotMPCConfig(GoalImageConfig):
     """Slot-MPC: SAVi scene parsing, cOCVP dynamics, a slot policy prior and MPC toward a goal image.
 
     The three models are trained in stages with `lerobot-train` (`stage`), each stage starting from the
-    previous stage's checkpoint (`--policy.path`). Defaults are the paper's settings.
+    previous stage's checkpoint (`--policy.path`). Defaults are the paper's settings. Inputs (image and goal
+    image keys, image size) and action bounds are those of `GoalImageConfig`.
     """
 
     # --- What `forward` trains: "savi", then "dynamics" (frozen SAVi), then "policy" (frozen both).
     stage: str = "savi"
-
-    # --- Inputs and outputs.
-    image_key: str = OBS_IMAGE
-    goal_image_key: str = f"{OBS_IMAGES}.goal"
-    image_size: int = 64
-    # Actions are used as they come (in [action_low, action_high]); no dataset statistics are involved,
-    # so the scaling is identical in every stage whatever dataset a stage trains on.
-    action_low: float = -1.0
-    action_high: float = 1.0
-    normalization_mapping: dict[str, NormalizationMode] = field(
-        default_factory=lambda: {
-            "VISUAL": NormalizationMode.IDENTITY,
-            "STATE": NormalizationMode.IDENTITY,
-            "ENV": NormalizationMode.IDENTITY,
-            "ACTION": NormalizationMode.IDENTITY,
-        }
-    )
 
     # --- Scene parsing: SAVi, or the non-object-centric ablation ("autoencoder", one holistic latent).
     scene_model: str = "savi"
@@ -105,9 +90,6 @@ class SlotMPCConfig(PreTrainedConfig):
     # Keep the slots the planner expects after each executed action; lerobot-eval then writes
     # <videos_dir>/pred_episode_<n>.mp4 (first environment of each batch) next to the real rollout.
     save_predicted_video: bool = False
-    # When set, select_action appends {"seconds", "batch_size"} per call to this JSON-lines file, e.g.
-    # <eval output_dir>/planning_times.jsonl, which `python -m lerobot_slotmpc.evaluation.report` reads.
-    planning_log: str | None = None
 
     def __post_init__(self):
         super().__post_init__()
@@ -120,15 +102,6 @@ class SlotMPCConfig(PreTrainedConfig):
         ):
             if value not in choices:
                 raise ValueError(f"Unknown {name} '{value}': choose one of {', '.join(choices)}.")
-        if self.normalization_mapping.get("ACTION") is not NormalizationMode.IDENTITY:
-            raise ValueError(
-                "Slot-MPC uses actions in their own units bounded by action_low/action_high; ACTION "
-                "normalization must be IDENTITY so the scaling cannot change between training stages."
-            )
-        if not self.action_low < self.action_high:
-            raise ValueError(
-                f"action_low ({self.action_low}) must be below action_high ({self.action_high})."
-            )
         if min(self.gradient_iterations, self.mppi_iterations, self.gradient_horizon, self.mppi_horizon) < 1:
             raise ValueError("planner horizons and iteration counts must be at least 1.")
         if self.mppi_elites > self.mppi_samples or self.mppi_policy_samples > self.mppi_samples:
@@ -150,10 +123,6 @@ class SlotMPCConfig(PreTrainedConfig):
         return None if steps is None else list(range(steps))
 
     @property
-    def reward_delta_indices(self) -> None:
-        return None
-
-    @property
     def drop_n_last_frames(self) -> int:
         """Start no training window so late in an episode that it would run past the episode's end."""
         return len(self.observation_delta_indices) - 1
@@ -169,22 +138,3 @@ class SlotMPCConfig(PreTrainedConfig):
             return None
         warmup = self.savi_warmup_steps if self.stage == "savi" else 0
         return CosineAnnealingWithWarmupSchedulerConfig(num_warmup_steps=warmup)
-
-    def validate_features(self) -> None:
-        """Keep only the camera image as input and check it against the configured image size."""
-        features = self.input_features or {}
-        image = features.get(self.image_key)
-        if image is None or image.type is not FeatureType.VISUAL:
-            raise ValueError(
-                f"Slot-MPC needs the image feature '{self.image_key}', but the inputs are "
-                f"{sorted(features)}. Build the dataset with `python -m dataset_builders`, or point "
-                "--policy.image_key at the dataset's camera key."
-            )
-        expected = (3, self.image_size, self.image_size)
-        if tuple(image.shape) != expected:
-            raise ValueError(
-                f"Image feature '{self.image_key}' has shape {tuple(image.shape)} but the model expects "
-                f"{expected}. Rebuild the dataset with --image-size {self.image_size} or set "
-                f"--policy.image_size={image.shape[-1]}."
-            )
-        self.input_features = {self.image_key: image}

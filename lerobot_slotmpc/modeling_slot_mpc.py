@@ -1,9 +1,5 @@
 """The Slot-MPC LeRobot policy: staged training of SAVi, cOCVP and the policy prior; planning in select_action."""
 
-import json
-import time
-from pathlib import Path
-
 import torch
 from huggingface_hub import ModelCard
 from lerobot.policies.pretrained import PreTrainedPolicy
@@ -11,6 +7,7 @@ from lerobot.utils.constants import ACTION
 from torch import Tensor, nn
 
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
+from .goal_image import observed_images, timed_first_action
 from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
 from .planning import Planner, decode_predicted_latents
 
@@ -169,26 +166,6 @@ class SlotMPCPolicy(PreTrainedPolicy):
         self.last_predicted_latents: Tensor | None = None
         self.planner.reset()
 
-    def _image(self, batch: dict[str, Tensor], key: str, what: str) -> Tensor:
-        if key not in batch:
-            hint = (
-                " Evaluate with --env.type=slotmpc_metaworld or slotmpc_robosuite, which provide it."
-                if (key == self.config.goal_image_key)
-                else ""
-            )
-            raise KeyError(
-                f"Slot-MPC needs the {what} under '{key}', but the observation has {sorted(batch)}.{hint}"
-            )
-        image, size = batch[key], self.config.image_size
-        expected = (3, size, size)
-        if image.ndim != 4 or tuple(image.shape[1:]) != expected:
-            raise ValueError(
-                f"The {what} '{key}' has shape {tuple(image.shape)}; this checkpoint expects "
-                f"(B, {', '.join(map(str, expected))}). Render the environment at {size}x{size} (slotmpc_* envs: "
-                f"build the evaluation dataset with --image-size {size})."
-            )
-        return image
-
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
         """Observe the current frame and plan toward the goal: the planned actions (B, H, A)."""
@@ -197,8 +174,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
             self.require_trained(
                 tuple(dict.fromkeys(needed)), f"Planning with planner '{self.config.planner}'"
             )
-        frame = self._image(batch, self.config.image_key, "current frame")
-        goal = self._image(batch, self.config.goal_image_key, "goal image")
+        frame, goal = observed_images(batch, self.config)
         self._slots = self.scene.encode_frame(frame, self._slots)
         if self._goal is None or not torch.equal(goal, self._goal):
             self._goal, self._goal_slots = goal.clone(), self.scene.encode_frame(goal)
@@ -215,14 +191,4 @@ class SlotMPCPolicy(PreTrainedPolicy):
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
         """Receding-horizon control: plan at every step and execute the first action (B, A)."""
-        start = time.perf_counter()
-        action = self.predict_action_chunk(batch)[:, 0]
-        if self.config.planning_log:
-            if action.is_cuda:
-                torch.cuda.synchronize(action.device)
-            record = {"seconds": time.perf_counter() - start, "batch_size": action.shape[0]}
-            log_path = Path(self.config.planning_log)
-            log_path.parent.mkdir(parents=True, exist_ok=True)
-            with open(log_path, "a") as log:
-                log.write(json.dumps(record) + "\n")
-        return action
+        return timed_first_action(self, batch)

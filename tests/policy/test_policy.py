@@ -138,7 +138,7 @@ def test_wrongly_sized_goal_image_is_a_clear_error():
 def test_dataset_without_image_feature_is_a_clear_error(tmp_path):
     result = train_from_scratch(tmp_path, with_image=False)
     assert result.returncode != 0
-    assert "Slot-MPC needs the image feature 'observation.image'" in result.stderr
+    assert "Policy 'slot_mpc' needs the image feature 'observation.image'" in result.stderr
 
 
 def test_planning_log_records_every_call(tmp_path):
