@@ -1,4 +1,5 @@
-"""Every lerobot-train config in configs/ parses with LeRobot's parser and names a real stage and task."""
+"""Every lerobot-train config in configs/ parses with LeRobot's parser and names a real stage (or the GC-BC
+baseline) and a real task."""
 
 from pathlib import Path
 
@@ -7,6 +8,7 @@ import pytest
 from lerobot.configs import parser
 from lerobot.configs.train import TrainPipelineConfig
 
+from lerobot_slotmpc import GCBCConfig
 from lerobot_slotmpc.configuration_slot_mpc import STAGES, SlotMPCConfig
 from lerobot_slotmpc.envs import TASKS
 
@@ -14,7 +16,7 @@ CONFIGS = sorted((Path(__file__).parents[1] / "configs").rglob("*.yaml"))
 ALL_TASKS = {task for tasks in TASKS.values() for task in tasks}
 
 
-def parse(path: Path) -> tuple[TrainPipelineConfig, SlotMPCConfig, str | None]:
+def parse(path: Path) -> tuple[TrainPipelineConfig, SlotMPCConfig | GCBCConfig, str | None]:
     """Parse as lerobot-train does: a `policy.path` is set aside and the rest of `policy` becomes overrides."""
     parser._config_path_args.clear()
     parser._config_yaml_overrides.clear()
@@ -25,12 +27,21 @@ def parse(path: Path) -> tuple[TrainPipelineConfig, SlotMPCConfig, str | None]:
     return config, policy, previous
 
 
-def test_every_task_and_stage_has_a_config():
+def test_every_task_has_a_config_per_stage_and_for_gcbc():
     names = {(p.parent.name, p.stem) for p in CONFIGS if p.parent.parent.name == "configs"}
-    assert names == {(task, stage) for task in ALL_TASKS for stage in STAGES}
+    assert names == {(task, name) for task in ALL_TASKS for name in (*STAGES, "gcbc")}
 
 
-@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: str(p.relative_to(p.parents[2])))
+@pytest.mark.parametrize("path", [p for p in CONFIGS if p.stem == "gcbc"], ids=lambda p: p.parent.name)
+def test_gcbc_config_parses_and_learns_from_the_expert_data_of_its_task(path):
+    config, policy, previous = parse(path)
+    assert isinstance(policy, GCBCConfig) and previous is None
+    assert Path(config.dataset.root).parts[-2:] == (path.parent.name, "expert")
+
+
+@pytest.mark.parametrize(
+    "path", [p for p in CONFIGS if p.stem != "gcbc"], ids=lambda p: str(p.relative_to(p.parents[2]))
+)
 def test_config_parses_and_names_a_stage_and_task(path):
     config, policy, previous = parse(path)
     assert isinstance(policy, SlotMPCConfig)

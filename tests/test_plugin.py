@@ -12,7 +12,7 @@ def test_distribution_name_matches_lerobots_plugin_prefix():
 
 def test_lerobot_discovers_the_policy_and_envs_by_itself():
     """In a fresh interpreter, LeRobot's own discovery (as lerobot-train and lerobot-eval run it) registers
-    the `slot_mpc` policy and the `slotmpc_*` env types."""
+    the `slot_mpc` and `gcbc` policies and the `slotmpc_*` env types."""
     code = (
         "from lerobot.utils.import_utils import register_third_party_plugins\n"
         "from lerobot.configs.policies import PreTrainedConfig\n"
@@ -23,5 +23,5 @@ def test_lerobot_discovers_the_policy_and_envs_by_itself():
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
-    for name in ("'slot_mpc'", "'slotmpc_metaworld'", "'slotmpc_robosuite'"):
+    for name in ("'slot_mpc'", "'gcbc'", "'slotmpc_metaworld'", "'slotmpc_robosuite'"):
         assert name in result.stdout

@@ -2,6 +2,7 @@
 
 from .autoencoder import HolisticAutoencoder
 from .blocks import SceneDecoding, SceneModel
+from .goal_policy import GoalConditionedPolicy
 from .policy_net import SlotPolicy
 from .predictor import ActionConditionedPredictor, KVCache
 from .savi import SAVi, SlotAttention

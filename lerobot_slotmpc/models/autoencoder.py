@@ -3,7 +3,7 @@
 import torch
 from torch import Tensor, nn
 
-from .blocks import SceneDecoding, SceneModel
+from .blocks import SceneDecoding, SceneModel, downsampling_encoder, num_halvings_to_4x4
 
 
 class HolisticAutoencoder(SceneModel):
@@ -16,18 +16,11 @@ class HolisticAutoencoder(SceneModel):
     def __init__(self, *, latent_dim: int, image_size: int, channels: int):
         super().__init__()
         self.num_slots, self.slot_dim = 1, latent_dim
-        num_downsamples = (image_size // 4).bit_length() - 1
-        if 4 * 2**num_downsamples != image_size:
-            raise ValueError(
-                f"the auto-encoder needs an image size of 4 times a power of two, got {image_size}"
-            )
-        down: list[nn.Module] = []
-        for i in range(num_downsamples):
-            down += [nn.Conv2d(3 if i == 0 else channels, channels, 4, stride=2, padding=1), nn.ReLU()]
-        self.encoder = nn.Sequential(*down, nn.Flatten(), nn.Linear(channels * 16, latent_dim))
+        self.encoder = downsampling_encoder(3, channels, image_size, latent_dim)
+        num_upsamples = num_halvings_to_4x4(image_size)
         up: list[nn.Module] = []
-        for i in range(num_downsamples):
-            last = i == num_downsamples - 1
+        for i in range(num_upsamples):
+            last = i == num_upsamples - 1
             up += [nn.ConvTranspose2d(channels, 3 if last else channels, 4, stride=2, padding=1)]
             up += [] if last else [nn.ReLU()]
         self.decoder = nn.Sequential(

@@ -87,6 +87,27 @@ class PositionEmbedding(nn.Module):
         return x + self.proj(self.grid[None])
 
 
+def num_halvings_to_4x4(image_size: int) -> int:
+    """How many stride-2 steps take an `image_size` square down to 4x4 (it must be 4 times a power of two)."""
+    halvings = (image_size // 4).bit_length() - 1
+    if 4 * 2**halvings != image_size:
+        raise ValueError(
+            f"the convolutional encoder needs an image size of 4 times a power of two, got {image_size}"
+        )
+    return halvings
+
+
+def downsampling_encoder(in_channels: int, channels: int, image_size: int, out_dim: int) -> nn.Sequential:
+    """Stride-2 4x4 convolutions with ReLUs down to 4x4, flattened and projected to `out_dim` features."""
+    layers: list[nn.Module] = []
+    for i in range(num_halvings_to_4x4(image_size)):
+        layers += [
+            nn.Conv2d(in_channels if i == 0 else channels, channels, 4, stride=2, padding=1),
+            nn.ReLU(),
+        ]
+    return nn.Sequential(*layers, nn.Flatten(), nn.Linear(channels * 16, out_dim))
+
+
 class SceneDecoding(NamedTuple):
     """Decoder output: the composed image, per-slot RGB and per-slot masks (softmax over slots)."""
 

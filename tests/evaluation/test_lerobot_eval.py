@@ -6,7 +6,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.utils.constants import ACTION
 
+from lerobot_slotmpc import GCBCConfig, GCBCPolicy, make_gcbc_pre_post_processors
 from lerobot_slotmpc.evaluation.report import main as report
 
 pytestmark = pytest.mark.slow
@@ -77,3 +80,20 @@ def test_checkpoint_with_another_image_size_is_a_clear_error(metaworld_eval, tin
     )
     assert result.returncode != 0
     assert "has shape (1, 3, 64, 64); this checkpoint expects" in result.stderr
+
+
+def test_gcbc_checkpoint_evaluates_on_the_same_env_and_logs_its_time_per_step(metaworld_eval, tmp_path):
+    config = GCBCConfig(encoder_channels=4, hidden_dim=16, device="cpu", push_to_hub=False)
+    config.input_features = {"observation.image": PolicyFeature(FeatureType.VISUAL, (3, 64, 64))}
+    config.output_features = {ACTION: PolicyFeature(FeatureType.ACTION, (4,))}
+    path = tmp_path / "gcbc"
+    GCBCPolicy(config).save_pretrained(path)
+    for processor in make_gcbc_pre_post_processors(config):
+        processor.save_pretrained(path)
+    output, log = tmp_path / "out", tmp_path / "out" / "planning_times.jsonl"
+    result = lerobot_eval(
+        path, "slotmpc_metaworld", "button-press-v3", metaworld_eval, output, f"--policy.planning_log={log}"
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert successes(output) == [False]
+    assert len(log.read_text().splitlines()) == 4  # one line per select_action call of the 4-step episode
