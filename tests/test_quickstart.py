@@ -1,4 +1,5 @@
-"""The README's main job, end to end at the smallest sizes: data, three stages, two evaluations, the page."""
+"""The README's main job, end to end at the smallest sizes: data, three stages, two evaluations, the page;
+then comparison rows added to the same run."""
 
 import json
 import subprocess
@@ -16,6 +17,7 @@ TINY_JOB = {
     "--savi-steps": 1,
     "--dynamics-steps": 1,
     "--policy-steps": 1,
+    "--gcbc-steps": 1,
 }
 
 
@@ -34,4 +36,14 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
 
     again = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0
-    assert again.stdout.count("[skip]") == 9  # 3 datasets, 3 stages, 2 evaluations and the page
+    assert again.stdout.count("[skip]") == 8  # 3 datasets, 3 stages and 2 evaluations; the page is redrawn
+
+    # Comparison rows reuse the datasets and the Slot-MPC checkpoint: only GC-BC is trained.
+    more = subprocess.run(
+        [*command, "--rows", "gcbc", "wo_policy"], capture_output=True, text=True, timeout=600
+    )
+    assert more.returncode == 0, more.stdout[-3000:] + more.stderr[-3000:]
+    assert "[run ] train gcbc" in more.stdout and "[skip] train policy" in more.stdout
+    labels = [row["label"] for row in json.loads((tmp_path / "manifest.json").read_text())["rows"]]
+    assert labels == ["GC-BC", "w/o policy (zero init)"]
+    assert "| gcbc | button-press-v3 | " in more.stdout
