@@ -24,4 +24,4 @@ lint: $(INSTALLED)
 	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .
 
 demo: $(INSTALLED)
-	$(VENV)/bin/python -m lerobot_slotmpc.quickstart
+	$(VENV)/bin/python -m lerobot_slotmpc.pipeline

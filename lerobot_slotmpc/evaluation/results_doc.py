@@ -18,6 +18,7 @@ The manifest is a JSON object; relative paths in it are resolved against the man
     - ``dataset_root``: a local LeRobotDataset with the checkpoint's image feature and ``action``;
     - ``episode`` (default 0), ``frames`` (default 6: frames of the slot decomposition, evenly spaced over
       the episode), ``horizon`` (default 6: steps of the predicted rollout from the episode's first frame).
+- ``notes`` (optional): markdown paragraphs shown under the success table, e.g. what limited the runs.
 
 Writes OUT/results.md, OUT/success.png (the table as a bar plot) and each figure's PNGs. The markdown holds
 no timestamps and only the paths written in the manifest, so the same inputs give the same file.
@@ -70,7 +71,7 @@ def load_manifest(path: Path) -> dict:
     stems = [file_stem(entry["label"]) for entry in figures]
     if len(set(stems)) != len(stems):
         raise ValueError(f"{path}: figure labels must give distinct file names, got {stems}")
-    return {"rows": manifest["rows"], "figures": figures}
+    return {"rows": manifest["rows"], "figures": figures, "notes": manifest.get("notes", [])}
 
 
 def shell_block(commands: list[str]) -> str:
@@ -183,6 +184,7 @@ def write_document(manifest_path: Path, out: Path, command: str) -> Path:
         "Successes over each run's lerobot-eval episodes with Wilson 95% intervals; planning time is the mean "
         "per step of the policy's planning log (n/a where the run kept none).",
         f"![Success rates with Wilson 95% intervals]({SUCCESS_PLOT})",
+        *(["## Notes", *manifest["notes"]] if manifest["notes"] else []),
         "## How each run was produced",
         *(run_section(run) for run in manifest["rows"]),
     ]

@@ -36,6 +36,7 @@ def manifest(tmp_path_factory):
             | commands,
         ],
         "figures": [{"label": "synthetic scene", "checkpoint": "ckpt", "dataset_root": "data", "frames": 3}],
+        "notes": ["Training steps limited both runs."],
     }
     path = root / "manifest.json"
     path.write_text(json.dumps(content))
@@ -56,6 +57,7 @@ def test_document_holds_the_table_the_commands_and_relative_picture_links(manife
     assert f"python -m lerobot_slotmpc.evaluation.results_doc {manifest} --out {generated}" in text
     assert "```bash\nlerobot-train --steps=2\n```\n\nEvaluation:\n\n```bash\nlerobot-eval" in text
     assert "- hardware: 2-core CPU\n- training time: 3 min" in text
+    assert "## Notes\n\nTraining steps limited both runs.\n\n## How each run was produced" in text
     assert "Checkpoint `ckpt` on episode 0 of `data`." in text
     assert "frames 0, 3, 6 (one row each)" in text
     assert "| PSNR (dB) |" in text and "| SSIM |" in text

@@ -4,10 +4,11 @@ then comparison rows added to the same run."""
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow
+from lerobot_slotmpc.pipeline import REPO, ROWS, parse_job
 
 TINY_JOB = {
     "--random-episodes": 2,
@@ -21,8 +22,9 @@ TINY_JOB = {
 }
 
 
+@pytest.mark.slow
 def test_main_job_runs_end_to_end_and_resumes(tmp_path):
-    command = [sys.executable, "-m", "lerobot_slotmpc.quickstart", "--output", str(tmp_path)]
+    command = [sys.executable, "-m", "lerobot_slotmpc.pipeline", "--output", str(tmp_path)]
     command += [str(v) for item in TINY_JOB.items() for v in item]
     first = subprocess.run(command, capture_output=True, text=True, timeout=900)
     assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
@@ -47,3 +49,17 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     labels = [row["label"] for row in json.loads((tmp_path / "manifest.json").read_text())["rows"]]
     assert labels == ["GC-BC", "w/o policy (zero init)"]
     assert "| gcbc | button-press-v3 | " in more.stdout
+
+
+def test_paper_profile_uses_the_paper_sizes_and_the_task_configs():
+    job, rows = parse_job(["--profile", "paper", "--task", "stack", "--rows", "all"])
+    assert (job.suite, job.configs.relative_to(REPO)) == ("robosuite", Path("configs/stack"))
+    assert (job.sizes.random_episodes, job.sizes.expert_episodes, job.sizes.eval_episodes) == (9000, 1800, 50)
+    assert job.sizes.savi_steps is None  # the config file's steps
+    assert rows == list(ROWS)
+
+
+def test_cpu_profile_without_configs_for_the_task_is_a_clear_error(capsys):
+    with pytest.raises(SystemExit):
+        parse_job(["--task", "stack"])
+    assert "the cpu profile has no configs for stack" in capsys.readouterr().err

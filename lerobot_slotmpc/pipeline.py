@@ -1,0 +1,273 @@
+"""The Slot-MPC pipeline for one task, end to end: datasets, training, evaluation, the results page.
+
+Builds random-exploration, expert and evaluation datasets, trains the three stages with `lerobot-train`,
+evaluates with `lerobot-eval` using gradient MPC and the policy prior alone, prints the success table with
+Wilson intervals and the planning time per step, and writes a results page (docs/results.md layout).
+`--rows all` adds the paper's comparison rows on the same data and evaluation episodes: w/o policy, MPPI,
+the non-object-centric auto-encoder ablation and GC-BC.
+
+- `--profile cpu` (default; configs/cpu/, button-press-v3): the README's main job, `make demo`.
+- `--profile paper` (configs/<task>/): the paper's dataset sizes and training lengths, for a GPU, e.g.
+  `python -m lerobot_slotmpc.pipeline --profile paper --task stack --rows all`.
+
+Every step is a real command, printed before it runs; finished steps are skipped when the job is run again.
+A GPU is used when one is present. Run from a checkout.
+"""
+
+import argparse
+import json
+import math
+import os
+import shlex
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+import torch
+
+from .configuration_slot_mpc import STAGES
+from .envs import TASKS
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+TRAINING_DATA = {"savi": "random", "dynamics": "random", "policy": "expert", "gcbc": "expert"}
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of the results table: what is trained for it and how it is evaluated."""
+
+    label: str
+    model: str  # "slot_mpc", "autoencoder" (Slot-MPC with the holistic scene model) or "gcbc"
+    eval_args: tuple[str, ...]
+
+
+ROWS = {
+    "gradient": Row("slot-mpc (gradient)", "slot_mpc", ("--policy.planner=gradient",)),
+    "none": Row("policy prior alone", "slot_mpc", ("--policy.planner=none",)),
+    "wo_policy": Row(
+        "w/o policy (zero init)", "slot_mpc", ("--policy.planner=gradient", "--policy.plan_init=zeros")
+    ),
+    "mppi": Row("slot-mpc (mppi)", "slot_mpc", ("--policy.planner=mppi",)),
+    "autoencoder": Row("non-object-centric (gradient)", "autoencoder", ("--policy.planner=gradient",)),
+    "gcbc": Row("GC-BC", "gcbc", ()),
+}
+MAIN_ROWS = ("gradient", "none")
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """How much data, training and evaluation the job does; None leaves it to the task or the config file."""
+
+    random_episodes: int
+    expert_episodes: int
+    eval_episodes: int
+    episode_length: int | None  # evaluation steps per episode; None: the task's default
+    savi_steps: int | None  # training steps; None: the `steps` of the profile's config file
+    dynamics_steps: int | None
+    policy_steps: int | None
+    gcbc_steps: int | None
+
+
+# The main job on a 2-core CPU (the expert solves button-press in about 70 steps), and the paper's sizes
+# (Meta-World: 9000 random, 200 expert and 50 evaluation episodes; robosuite: 1800 expert demonstrations).
+PROFILES = {
+    "cpu": {"metaworld": Sizes(60, 20, 10, 150, 400, 250, 300, 1000)},
+    "paper": {
+        "metaworld": Sizes(9000, 200, 50, None, None, None, None, None),
+        "robosuite": Sizes(9000, 1800, 50, None, None, None, None, None),
+    },
+}
+
+
+@dataclass(frozen=True)
+class Job:
+    task: str
+    suite: str
+    configs: Path  # the profile's config folder for the task
+    sizes: Sizes
+    out: Path
+
+    @property
+    def data(self) -> Path:
+        return self.out / "data"
+
+    @property
+    def logs(self) -> Path:
+        return self.out / "logs"
+
+
+@dataclass(frozen=True)
+class Step:
+    command: str
+    seconds: float
+
+
+def run(name: str, command: list[str], done: Path | None, log_dir: Path) -> Step:
+    """Run one step of the job unless its output `done` exists (None: always run); output goes to a log file.
+
+    The command and its duration are kept beside the log, so a resumed job still reports them.
+    """
+    record = log_dir / f"{name.replace(' ', '_')}.json"
+    if done is not None and done.exists():
+        print(f"[skip] {name}: {done} exists", flush=True)
+        return (
+            Step(**json.loads(record.read_text())) if record.exists() else Step(shlex.join(command), math.nan)
+        )
+    log = record.with_suffix(".log")
+    print(f"[run ] {name}: {shlex.join(command)}\n       log: {log}", flush=True)
+    start = time.perf_counter()
+    with open(log, "w") as out:
+        result = subprocess.run(command, stdout=out, stderr=subprocess.STDOUT, cwd=REPO)
+    if result.returncode != 0:
+        tail = "".join(log.read_text().splitlines(keepends=True)[-30:])
+        sys.exit(f"[fail] {name} (exit {result.returncode}); last lines of {log}:\n{tail}")
+    step = Step(shlex.join(command), time.perf_counter() - start)
+    record.write_text(json.dumps(vars(step)))
+    print(f"[done] {name} in {step.seconds:.0f} s", flush=True)
+    return step
+
+
+def build_dataset(job: Job, kind: str, split: str, episodes: int) -> Step:
+    root = job.data / ("eval" if split == "eval" else kind)
+    command = [str(BIN / "python"), "-m", "dataset_builders", job.suite, "--task", job.task, "--kind", kind]
+    command += ["--split", split, "--episodes", str(episodes), "--root", str(root)]
+    command += ["--workers", str(min(os.cpu_count() or 1, 8))]
+    return run(f"build {kind} {split} data", command, root / "meta" / "info.json", job.logs)
+
+
+def checkpoint_of(train_dir: Path) -> Path:
+    return train_dir / "checkpoints" / "last" / "pretrained_model"
+
+
+def lerobot_train(job: Job, name: str, config: str, steps: int | None, out: Path, *extra: str) -> Step:
+    command = [str(BIN / "lerobot-train"), f"--config_path={job.configs / f'{config}.yaml'}"]
+    command += [f"--dataset.root={job.data / TRAINING_DATA[config]}", f"--output_dir={out}"]
+    if steps is not None:
+        command += [f"--steps={steps}", f"--save_freq={steps}", "--log_freq=50"]
+    return run(name, [*command, *extra], checkpoint_of(out), job.logs)
+
+
+def train_model(job: Job, model: str) -> tuple[Path, list[Step]]:
+    """Train what a row evaluates: Slot-MPC's three stages (with SAVi or the auto-encoder) or GC-BC.
+
+    Returns the checkpoint and the training steps. Slot-MPC's stages go to train/<stage>, the auto-encoder
+    ablation's to train/autoencoder/<stage>, GC-BC to train/gcbc.
+    """
+    train_dir, sizes = job.out / "train", job.sizes
+    if model == "gcbc":
+        out = train_dir / "gcbc"
+        return checkpoint_of(out), [lerobot_train(job, "train gcbc", "gcbc", sizes.gcbc_steps, out)]
+    steps = {"savi": sizes.savi_steps, "dynamics": sizes.dynamics_steps, "policy": sizes.policy_steps}
+    root, prefix = (train_dir, "") if model == "slot_mpc" else (train_dir / model, f"{model} ")
+    trained, previous = [], ("--policy.scene_model=autoencoder",) if model == "autoencoder" else ()
+    for stage in STAGES:
+        out = root / stage
+        trained.append(lerobot_train(job, f"train {prefix}{stage}", stage, steps[stage], out, *previous))
+        previous = (f"--policy.path={checkpoint_of(out)}",)
+    return checkpoint_of(root / STAGES[-1]), trained
+
+
+def evaluate(job: Job, row: str, checkpoint: Path) -> Step:
+    out = job.out / "eval" / row
+    command = [str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", *ROWS[row].eval_args]
+    command += [f"--env.type=slotmpc_{job.suite}", f"--env.task={job.task}"]
+    command += [f"--env.dataset_root={job.data / 'eval'}", f"--eval.n_episodes={job.sizes.eval_episodes}"]
+    if job.sizes.episode_length is not None:
+        command.append(f"--env.episode_length={job.sizes.episode_length}")
+    command += [
+        "--eval.batch_size=1",
+        f"--output_dir={out}",
+        f"--policy.planning_log={out / 'planning_times.jsonl'}",
+    ]
+    return run(f"evaluate {row}", command, out / "eval_info.json", job.logs)
+
+
+def hardware() -> str:
+    return torch.cuda.get_device_name() if torch.cuda.is_available() else f"{os.cpu_count()}-core CPU, no GPU"
+
+
+def manifest_row(
+    row: str, data_steps: list[Step], training: list[Step], eval_dir: Path, evaluation: Step
+) -> dict:
+    """A results-page row: the evaluation with the exact commands that built its data and trained its model."""
+    minutes = sum(step.seconds for step in training) / 60
+    return {
+        "label": ROWS[row].label,
+        "eval_dir": str(eval_dir),
+        "train_commands": [step.command for step in data_steps + training],
+        "eval_commands": [evaluation.command],
+        "hardware": hardware(),
+        "training_time": f"{minutes:.0f} min",
+    }
+
+
+def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--profile", choices=sorted(PROFILES), default="cpu")
+    all_tasks = [task for tasks in TASKS.values() for task in tasks]
+    parser.add_argument("--task", choices=all_tasks, default="button-press-v3")
+    parser.add_argument(
+        "--output", type=Path, help="default: outputs/quickstart (cpu), outputs/<task> (paper)"
+    )
+    parser.add_argument(
+        "--rows",
+        nargs="+",
+        default=list(MAIN_ROWS),
+        choices=[*ROWS, "all"],
+        help=f"results rows to produce (default: {' '.join(MAIN_ROWS)}; all: {' '.join(ROWS)})",
+    )
+    for size in fields(Sizes):
+        parser.add_argument(f"--{size.name.replace('_', '-')}", type=int, help="overrides the profile")
+    args = parser.parse_args(argv)
+    suite = next(suite for suite, tasks in TASKS.items() if args.task in tasks)
+    configs = REPO / "configs" / ("cpu" if args.profile == "cpu" else "") / args.task
+    if not configs.is_dir() or suite not in PROFILES[args.profile]:
+        parser.error(
+            f"the {args.profile} profile has no configs for {args.task} ({configs} not found; run from a "
+            "lerobot-slotmpc checkout). The cpu profile covers button-press-v3; use --profile paper otherwise."
+        )
+    overrides = {size.name: getattr(args, size.name) for size in fields(Sizes)}
+    sizes = replace(PROFILES[args.profile][suite], **{k: v for k, v in overrides.items() if v is not None})
+    default_out = REPO / "outputs" / ("quickstart" if args.profile == "cpu" else args.task)
+    out = (args.output or default_out).resolve()
+    rows = list(ROWS) if "all" in args.rows else list(dict.fromkeys(args.rows))
+    return Job(args.task, suite, configs, sizes, out), rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    job, selected = parse_job(argv)
+    job.logs.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+
+    sizes = job.sizes
+    data_steps = [
+        build_dataset(job, "random", "train", sizes.random_episodes),
+        build_dataset(job, "expert", "train", sizes.expert_episodes),
+        build_dataset(job, "expert", "eval", sizes.eval_episodes),
+    ]
+    models = {model: train_model(job, model) for model in dict.fromkeys(ROWS[row].model for row in selected)}
+    rows = []
+    for row in selected:
+        checkpoint, training = models[ROWS[row].model]
+        evaluation = evaluate(job, row, checkpoint)
+        rows.append(manifest_row(row, data_steps, training, job.out / "eval" / row, evaluation))
+
+    figures = []
+    if "slot_mpc" in models:  # slot decompositions and predicted rollouts of the Slot-MPC checkpoint
+        checkpoint = str(models["slot_mpc"][0])
+        figures.append({"label": job.task, "checkpoint": checkpoint, "dataset_root": str(job.data / "eval")})
+    manifest = job.out / "manifest.json"
+    manifest.write_text(json.dumps({"rows": rows, "figures": figures}, indent=2))
+    results_doc = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.results_doc", str(manifest)]
+    run("results page", [*results_doc, "--out", str(job.out / "docs")], None, job.logs)  # rows may change
+    page = job.out / "docs" / "results.md"
+    print(f"\nSlot-MPC on {job.task}, {time.perf_counter() - start:.0f} s in all; page: {page}\n")
+    report = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.report"]
+    subprocess.run([*report, *(f"{row}={job.out / 'eval' / row}" for row in selected)], check=True, cwd=REPO)
+
+
+if __name__ == "__main__":
+    main()
