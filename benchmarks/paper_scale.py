@@ -18,36 +18,12 @@ from pathlib import Path
 
 import torch
 import yaml
-from lerobot.configs.types import FeatureType, PolicyFeature
 from torch.utils.flop_counter import FlopCounterMode
-
-from lerobot_slotmpc import GCBCConfig, GCBCPolicy, SlotMPCConfig, SlotMPCPolicy
+from train_throughput import make_policy, random_batch  # this folder's sibling benchmark
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 ACTION_DIMS = {"button-press-v3": 4, "lever-pull-v3": 4, "stack": 7, "square_d1": 7}
 BYTES_PER_FLOAT = 4
-
-
-def make_policy(name: str, action_dim: int, overrides: dict) -> SlotMPCPolicy | GCBCPolicy:
-    if name == "gcbc":
-        config = GCBCConfig(device="cpu", push_to_hub=False, **overrides)
-    else:
-        config = SlotMPCConfig(stage=name, device="cpu", push_to_hub=False, **overrides)
-    config.input_features = {config.image_key: PolicyFeature(FeatureType.VISUAL, (3, 64, 64))}
-    config.output_features = {"action": PolicyFeature(FeatureType.ACTION, (action_dim,))}
-    policy = (GCBCPolicy if name == "gcbc" else SlotMPCPolicy)(config).train()
-    if name != "gcbc":
-        policy.trained_stages[:] = True
-    return policy
-
-
-def one_sample(policy) -> dict[str, torch.Tensor]:
-    config, action_dim = policy.config, policy.config.output_features["action"].shape[0]
-    frames = len(config.observation_delta_indices)
-    batch = {config.image_key: torch.rand(1, frames, 3, 64, 64)}
-    steps = config.action_delta_indices
-    batch["action"] = torch.rand(1, *([len(steps)] if steps else []), action_dim) * 2 - 1
-    return batch
 
 
 def per_sample_cost(policy) -> tuple[float, int]:
@@ -61,7 +37,7 @@ def per_sample_cost(policy) -> tuple[float, int]:
 
     counter = FlopCounterMode(display=False)
     with counter, torch.autograd.graph.saved_tensors_hooks(pack, lambda tensor: tensor):
-        loss, _ = policy(one_sample(policy))
+        loss, _ = policy(random_batch(policy, 1, "cpu"))
         loss.backward()
     return counter.get_total_flops(), sum(saved.values())
 
@@ -74,9 +50,8 @@ def stage_estimate(task: str, name: str, tflops: float) -> dict:
     # Later stages inherit the model settings of the SAVi stage's checkpoint.
     policy_fields = {**(read("savi")["policy"] if name != "gcbc" else {}), **config_file["policy"]}
     not_model = ("type", "path", "stage", "push_to_hub")
-    policy = make_policy(
-        name, ACTION_DIMS[task], {k: v for k, v in policy_fields.items() if k not in not_model}
-    )
+    model_fields = {k: v for k, v in policy_fields.items() if k not in not_model}
+    policy = make_policy(name, action_dim=ACTION_DIMS[task], **model_fields)
     flops, activation_bytes = per_sample_cost(policy)
     batch, steps = config_file["batch_size"], config_file["steps"]
     trained = sum(p.numel() for p in policy.get_optim_params())

@@ -16,21 +16,16 @@ import statistics
 import time
 
 import torch
-from lerobot.configs.types import FeatureType, PolicyFeature
+from train_throughput import make_policy  # this folder's sibling benchmark
 
-from lerobot_slotmpc import SlotMPCConfig, SlotMPCPolicy
+from lerobot_slotmpc import SlotMPCPolicy
 
 PLANNERS = {"gradient_ms": "gradient", "mppi_ms": "mppi", "policy_only_ms": "none"}
 
 
-def make_policy(planner: str, device: str) -> SlotMPCPolicy:
-    config = SlotMPCConfig(planner=planner, device=device, push_to_hub=False)
-    config.input_features = {config.image_key: PolicyFeature(FeatureType.VISUAL, (3, 64, 64))}
-    config.output_features = {"action": PolicyFeature(FeatureType.ACTION, (4,))}
+def planning_policy(planner: str, device: str) -> SlotMPCPolicy:
     torch.manual_seed(0)
-    policy = SlotMPCPolicy(config).to(device).eval()
-    policy.trained_stages[:] = True
-    return policy
+    return make_policy("savi", device, planner=planner).eval()
 
 
 def median_ms(policy: SlotMPCPolicy, calls: int, warmup: int, device: str) -> float:
@@ -64,7 +59,7 @@ def main() -> None:
     result = {"device": device_name, "threads": torch.get_num_threads()}
     for key, planner in PLANNERS.items():
         result[key] = round(
-            median_ms(make_policy(planner, args.device), args.calls, args.warmup, args.device), 1
+            median_ms(planning_policy(planner, args.device), args.calls, args.warmup, args.device), 1
         )
         print(f"{planner}: {result[key]} ms per select_action", flush=True)
     print(json.dumps(result))

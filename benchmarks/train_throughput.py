@@ -13,25 +13,36 @@ import time
 import torch
 from lerobot.configs.types import FeatureType, PolicyFeature
 
-from lerobot_slotmpc import SlotMPCConfig, SlotMPCPolicy
+from lerobot_slotmpc import GCBCConfig, GCBCPolicy, SlotMPCConfig, SlotMPCPolicy
 
 
-def make_policy(stage: str, device: str) -> SlotMPCPolicy:
-    config = SlotMPCConfig(stage=stage, device=device, push_to_hub=False)
+def make_policy(
+    name: str, device: str = "cpu", action_dim: int = 4, **overrides
+) -> SlotMPCPolicy | GCBCPolicy:
+    """A policy at the paper's configuration (plus `overrides`): a Slot-MPC stage (all stages marked trained)
+    or, for `name="gcbc"`, the GC-BC baseline."""
+    if name == "gcbc":
+        config = GCBCConfig(device=device, push_to_hub=False, **overrides)
+    else:
+        config = SlotMPCConfig(stage=name, device=device, push_to_hub=False, **overrides)
     config.input_features = {config.image_key: PolicyFeature(FeatureType.VISUAL, (3, 64, 64))}
-    config.output_features = {"action": PolicyFeature(FeatureType.ACTION, (4,))}
-    policy = SlotMPCPolicy(config).to(device).train()
-    policy.trained_stages[:] = True
+    config.output_features = {"action": PolicyFeature(FeatureType.ACTION, (action_dim,))}
+    policy = (GCBCPolicy if name == "gcbc" else SlotMPCPolicy)(config).to(device).train()
+    if name != "gcbc":
+        policy.trained_stages[:] = True
     return policy
 
 
-def random_batch(policy: SlotMPCPolicy, batch_size: int, device: str) -> dict[str, torch.Tensor]:
+def random_batch(policy, batch_size: int, device: str) -> dict[str, torch.Tensor]:
+    """Random 64x64 clips and actions in the shapes the policy's training step reads."""
     config = policy.config
     frames = len(config.observation_delta_indices)
-    batch = {config.image_key: torch.rand(batch_size, frames, 3, 64, 64, device=device)}
-    if config.action_delta_indices:
-        batch["action"] = torch.rand(batch_size, len(config.action_delta_indices), 4, device=device) * 2 - 1
-    return batch
+    steps = [len(config.action_delta_indices)] if config.action_delta_indices else []
+    action_dim = config.output_features["action"].shape[0]
+    return {
+        config.image_key: torch.rand(batch_size, frames, 3, 64, 64, device=device),
+        "action": torch.rand(batch_size, *steps, action_dim, device=device) * 2 - 1,
+    }
 
 
 def frames_per_second(stage: str, batch_size: int, steps: int, device: str) -> float:
