@@ -7,6 +7,7 @@ from lerobot.optim import AdamConfig
 from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig, LRSchedulerConfig
 
 from .goal_image import GoalImageConfig
+from .models.savi import SLOT_INITS
 
 STAGES = ("savi", "dynamics", "policy")
 SCENE_MODELS = ("savi", "autoencoder")
@@ -35,6 +36,7 @@ class SlotMPCConfig(GoalImageConfig):
     slot_mlp_dim: int = 256
     first_frame_iterations: int = 3
     iterations: int = 1
+    slot_init: str = "learned"  # "learned": one vector per slot; "sampled": a shared learned Gaussian
     encoder_channels: int = 32
     encoder_layers: int = 4
     decoder_channels: int = 64
@@ -96,6 +98,7 @@ class SlotMPCConfig(GoalImageConfig):
         for name, value, choices in (
             ("stage", self.stage, STAGES),
             ("scene_model", self.scene_model, SCENE_MODELS),
+            ("slot_init", self.slot_init, SLOT_INITS),
             ("planner", self.planner, PLANNERS),
             ("plan_init", self.plan_init, PLAN_INITS),
             ("objective", self.objective, OBJECTIVES),

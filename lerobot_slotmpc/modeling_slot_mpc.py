@@ -45,6 +45,7 @@ def build_scene_model(config: SlotMPCConfig) -> SceneModel:
         transition_mlp_dim=config.transition_mlp_dim,
         first_iterations=config.first_frame_iterations,
         iterations=config.iterations,
+        slot_init=config.slot_init,
     )
 
 

@@ -8,6 +8,8 @@ from torch import Tensor, nn
 
 from .blocks import PositionEmbedding, SceneDecoding, SceneModel, TransformerLayer
 
+SLOT_INITS = ("learned", "sampled")
+
 
 class SlotAttention(nn.Module):
     """Slot Attention: slots compete for input locations (softmax over slots), then a GRU + residual MLP."""
@@ -98,9 +100,10 @@ class BroadcastDecoder(nn.Module):
 class SAVi(SceneModel):
     """Slot Attention for Video: parses each frame into `num_slots` slots, tracking them across frames.
 
-    The first frame refines learned initial slots for `first_iterations` Slot Attention steps; every later
-    frame starts from the transition model's prediction of the previous slots and refines them
-    `iterations` times.
+    The first frame refines initial slots for `first_iterations` Slot Attention steps; every later frame
+    starts from the transition model's prediction of the previous slots and refines them `iterations` times.
+    Initial slots are either `num_slots` learned vectors (`slot_init="learned"`) or drawn for every video
+    from one learned Gaussian shared by all slots (`slot_init="sampled"`), which makes slots exchangeable.
     """
 
     def __init__(
@@ -118,11 +121,20 @@ class SAVi(SceneModel):
         transition_mlp_dim: int,
         first_iterations: int = 3,
         iterations: int = 1,
+        slot_init: str = "learned",
     ):
         super().__init__()
         self.num_slots, self.slot_dim = num_slots, slot_dim
         self.first_iterations, self.iterations = first_iterations, iterations
-        self.initial_slots = nn.Parameter(torch.randn(num_slots, slot_dim) * slot_dim**-0.5)
+        if slot_init not in SLOT_INITS:
+            raise ValueError(f"Unknown slot_init '{slot_init}': choose one of {', '.join(SLOT_INITS)}.")
+        self.slot_init = slot_init
+        scale = slot_dim**-0.5
+        if slot_init == "learned":
+            self.initial_slots = nn.Parameter(torch.randn(num_slots, slot_dim) * scale)
+        else:
+            self.slot_mean = nn.Parameter(torch.randn(slot_dim) * scale)
+            self.slot_log_std = nn.Parameter(torch.full((slot_dim,), math.log(scale)))
         self.encoder = ConvEncoder(image_size, encoder_channels, encoder_layers, slot_dim)
         self.corrector = SlotAttention(slot_dim, slot_dim, slot_mlp_dim)
         self.transition = TransformerLayer(
@@ -133,9 +145,15 @@ class SAVi(SceneModel):
     def encode_frame(self, frame: Tensor, prev_slots: Tensor | None = None) -> Tensor:
         features = self.encoder(frame)
         if prev_slots is None:
-            init = self.initial_slots.expand(frame.shape[0], -1, -1)
-            return self.corrector(init, features, self.first_iterations)
+            return self.corrector(self.first_slots(frame.shape[0]), features, self.first_iterations)
         return self.corrector(self.transition(prev_slots)[0], features, self.iterations)
+
+    def first_slots(self, batch_size: int) -> Tensor:
+        """The slots (B, N, D) that Slot Attention refines on a video's first frame."""
+        if self.slot_init == "learned":
+            return self.initial_slots.expand(batch_size, -1, -1)
+        noise = torch.randn(batch_size, self.num_slots, self.slot_dim, device=self.slot_mean.device)
+        return self.slot_mean + self.slot_log_std.exp() * noise
 
     def decode(self, slots: Tensor) -> SceneDecoding:
         return self.decoder(slots)

@@ -15,7 +15,7 @@ torch.manual_seed(0)
 SLOTS, DIM, ACTIONS = 4, 16, 4
 
 
-def tiny_savi(image_size=32, broadcast=8) -> SAVi:
+def tiny_savi(image_size=32, broadcast=8, slot_init="learned") -> SAVi:
     return SAVi(
         num_slots=SLOTS,
         slot_dim=DIM,
@@ -27,6 +27,7 @@ def tiny_savi(image_size=32, broadcast=8) -> SAVi:
         slot_mlp_dim=32,
         transition_heads=2,
         transition_mlp_dim=32,
+        slot_init=slot_init,
     ).eval()
 
 
@@ -98,6 +99,20 @@ def test_savi_tracks_slots_recursively():
     for t in range(3):
         stepwise = savi.encode_frame(frames[:, t], stepwise)
         torch.testing.assert_close(slots[:, t], stepwise)
+
+
+def test_sampled_slot_init_draws_exchangeable_slots_and_learns_their_gaussian():
+    savi = tiny_savi(slot_init="sampled")
+    first = savi.first_slots(2)
+    assert first.shape == (2, SLOTS, DIM)
+    assert not torch.allclose(first[0], first[1]) and not torch.allclose(first[:, 0], first[:, 1])
+    savi.decode(savi.encode_frame(torch.rand(2, 3, 32, 32))).image.sum().backward()
+    assert savi.slot_mean.grad.abs().sum() > 0 and savi.slot_log_std.grad.abs().sum() > 0
+
+
+def test_unknown_slot_init_is_a_clear_error():
+    with pytest.raises(ValueError, match="slot_init 'gaussian'.*learned, sampled"):
+        tiny_savi(slot_init="gaussian")
 
 
 def test_broadcast_size_must_divide_the_image():
