@@ -14,6 +14,7 @@ SCENE_MODELS = ("savi", "autoencoder")
 PLANNERS = ("gradient", "mppi", "none")
 PLAN_INITS = ("policy", "zeros")
 OBJECTIVES = ("slot_l2", "slot_cosine", "mask_l2", "mask_iou")
+PLANNING_DTYPES = ("float32", "bfloat16")
 
 
 @PreTrainedConfig.register_subclass("slot_mpc")
@@ -89,6 +90,9 @@ class SlotMPCConfig(GoalImageConfig):
     mppi_min_std: float = 0.05
     mppi_max_std: float = 2.0
     mppi_temperature: float = 1.0
+    # Precision of the dynamics and prior copies the planner rolls out ("bfloat16" about halves planning
+    # time on CPUs with AVX512-BF16 and on GPUs; slots, costs and actions stay float32).
+    planning_dtype: str = "float32"
     # Keep the slots the planner expects after each executed action; lerobot-eval then writes
     # <videos_dir>/pred_episode_<n>.mp4 (first environment of each batch) next to the real rollout.
     save_predicted_video: bool = False
@@ -102,6 +106,7 @@ class SlotMPCConfig(GoalImageConfig):
             ("planner", self.planner, PLANNERS),
             ("plan_init", self.plan_init, PLAN_INITS),
             ("objective", self.objective, OBJECTIVES),
+            ("planning_dtype", self.planning_dtype, PLANNING_DTYPES),
         ):
             if value not in choices:
                 raise ValueError(f"Unknown {name} '{value}': choose one of {', '.join(choices)}.")

@@ -21,12 +21,15 @@ class MultiHeadAttention(nn.Module):
         """Attend from `x` (B, L, dim) to `past_kv` plus `x` itself; returns the output and the new keys/values.
 
         Every query sees every key: causality across time comes from feeding time steps one call at a time.
+        The attention itself (no weights) runs in float32 whatever the layer's dtype: on CPUs the bfloat16
+        attention backward is several times slower than the float32 one.
         """
         b, length, _ = x.shape
-        q, k, v = self.qkv(x).view(b, length, 3, self.num_heads, self.head_dim).permute(2, 0, 3, 1, 4)
+        qkv = self.qkv(x).view(b, length, 3, self.num_heads, self.head_dim).permute(2, 0, 3, 1, 4)
+        q, k, v = qkv.float()
         if past_kv is not None:
             k, v = torch.cat([past_kv[0], k], dim=2), torch.cat([past_kv[1], v], dim=2)
-        y = F.scaled_dot_product_attention(q, k, v)
+        y = F.scaled_dot_product_attention(q, k, v).to(x.dtype)
         return self.out(y.transpose(1, 2).reshape(b, length, -1)), (k, v)
 
 

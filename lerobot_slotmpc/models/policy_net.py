@@ -31,9 +31,9 @@ class SlotPolicy(nn.Module):
         self.head = nn.Sequential(nn.LayerNorm(token_dim), nn.Linear(token_dim, action_dim))
 
     def forward(self, slots: Tensor) -> Tensor:
-        """Slots (..., N, D) -> action (..., A)."""
+        """Slots (..., N, D) -> action (..., A), in the slots' dtype (computed in the weights' dtype)."""
         lead, (n, d) = slots.shape[:-2], slots.shape[-2:]
-        tokens = self.slot_proj(slots.reshape(-1, n, d))
+        tokens = self.slot_proj(slots.reshape(-1, n, d).to(self.act_token.dtype))
         act = self.act_token.expand(tokens.shape[0], 1, -1)
         out = self.transformer(torch.cat([act, tokens], dim=1))[:, 0]
-        return self.head(out).view(*lead, -1)
+        return self.head(out).view(*lead, -1).to(slots.dtype)

@@ -40,15 +40,20 @@ class ActionConditionedPredictor(nn.Module):
         self.head = nn.Sequential(nn.LayerNorm(token_dim), nn.Linear(token_dim, slot_dim))
 
     def step(self, slots: Tensor, action: Tensor, cache: KVCache | None = None) -> tuple[Tensor, KVCache]:
-        """One step: slots (B, N, D) and action (B, A) at time t -> slots at t + 1 and the extended cache."""
+        """One step: slots (B, N, D) and action (B, A) at time t -> slots at t + 1 and the extended cache.
+
+        The transformer runs in the dtype of its weights; the slots keep theirs (the residual update is
+        added in the slots' dtype), so a reduced-precision copy can plan on float32 slots.
+        """
+        dtype = self.slot_proj.weight.dtype
         t = 0 if cache is None else cache[0][0].shape[2] // slots.shape[1]
-        time_code = sinusoidal_encoding(torch.tensor(t, device=slots.device), self.token_dim)
-        x = self.slot_proj(slots) + self.action_proj(action)[:, None] + time_code
+        time_code = sinusoidal_encoding(torch.tensor(t, device=slots.device), self.token_dim).to(dtype)
+        x = self.slot_proj(slots.to(dtype)) + self.action_proj(action.to(dtype))[:, None] + time_code
         new_cache = []
         for i, layer in enumerate(self.layers):
             x, kv = layer(x, None if cache is None else cache[i])
             new_cache.append(kv)
-        return slots + self.head(x), new_cache
+        return slots + self.head(x).to(slots.dtype), new_cache
 
     def rollout(self, slots: Tensor, actions: Tensor) -> Tensor:
         """Autoregressive rollout from seed slots (B, N, D) under actions (B, H, A) -> slots (B, H, N, D)."""

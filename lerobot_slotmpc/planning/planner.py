@@ -1,5 +1,6 @@
 """The planner used by `select_action`: proposes an action sequence and optimises it toward the goal slots."""
 
+import copy
 from collections.abc import Callable
 
 import torch
@@ -17,8 +18,10 @@ from .rollout import rollout_feedback
 class Planner:
     """Holds the planning settings and the state carried between steps of an episode (MPPI's warm start).
 
-    It references the policy's modules; it owns no parameters. Each of the B problems of a batch is planned
-    independently of the others.
+    It references the policy's modules and owns no parameters; with `config.planning_dtype` other than
+    float32 it rolls out copies of the dynamics and prior in that dtype, made at the first plan after each
+    `reset()` (so they follow the weights loaded before an episode). Each of the B problems of a batch is
+    planned independently of the others.
     """
 
     def __init__(
@@ -29,16 +32,35 @@ class Planner:
         dynamics: ActionConditionedPredictor,
         prior: SlotPolicy,
     ):
-        self.config, self.scene, self.dynamics, self.prior = config, scene, dynamics, prior
-        self._prev_mean: Tensor | None = None  # MPPI's last mean (B, H, A)
+        self.config, self.scene, self._models = config, scene, (dynamics, prior)
+        self.reset()
 
     @property
     def uses_prior(self) -> bool:
         return self.config.planner == "none" or self.config.plan_init == "policy"
 
     def reset(self) -> None:
-        """Forget the warm start of the previous episode."""
-        self._prev_mean = None
+        """Forget the warm start of the previous episode and the planning-dtype copies of the modules."""
+        self._prev_mean: Tensor | None = None  # MPPI's last mean (B, H, A)
+        self._planning_models: tuple[ActionConditionedPredictor, SlotPolicy] | None = None
+
+    def _planning_copies(self) -> tuple[ActionConditionedPredictor, SlotPolicy]:
+        dtype = getattr(torch, self.config.planning_dtype)
+        if self._planning_models is None and dtype == torch.float32:
+            self._planning_models = self._models
+        elif self._planning_models is None:
+            # Copied outside inference mode: gradient MPC differentiates through these weights' uses.
+            with torch.inference_mode(False):
+                self._planning_models = tuple(copy.deepcopy(module).to(dtype) for module in self._models)
+        return self._planning_models
+
+    @property
+    def dynamics(self) -> ActionConditionedPredictor:
+        return self._planning_copies()[0]
+
+    @property
+    def prior(self) -> SlotPolicy:
+        return self._planning_copies()[1]
 
     def clip(self, actions: Tensor) -> Tensor:
         return actions.clamp(self.config.action_low, self.config.action_high)

@@ -55,9 +55,10 @@ def test_descend_takes_clipped_gradient_steps():
     torch.testing.assert_close(planned, torch.tensor([[[0.15, 1.0]]]))
 
 
+@pytest.mark.parametrize("planning_dtype", ["float32", "bfloat16"])
 @pytest.mark.parametrize(("planner", "plan_init"), PLANNERS)
-def test_select_action_plans_under_inference_mode(make_policy, planner, plan_init):
-    policy = make_policy(planner=planner, plan_init=plan_init)
+def test_select_action_plans_under_inference_mode(make_policy, planner, plan_init, planning_dtype):
+    policy = make_policy(planner=planner, plan_init=plan_init, planning_dtype=planning_dtype)
     observation = random_observation()
     with torch.inference_mode():
         for _ in range(2):
@@ -66,6 +67,35 @@ def test_select_action_plans_under_inference_mode(make_policy, planner, plan_ini
     assert chunk.shape == (2, horizon[planner], 4)
     assert chunk.abs().max() <= 1.0
     assert all(p.grad is None for p in policy.parameters())
+
+
+def test_bfloat16_planning_follows_the_float32_plan(make_policy, encode):
+    """With a step size that moves the plan far, the bfloat16 copies still land close to the float32 plan."""
+    plans = {}
+    for dtype in ("float32", "bfloat16"):
+        policy = make_policy(planner="gradient", planning_dtype=dtype, gradient_step_size=0.05)
+        slots, goal = encode(policy)
+        plans[dtype] = policy.planner.plan(slots, goal)
+    with torch.no_grad():
+        steps, _ = rollout_feedback(
+            policy.dynamics, policy.planner.initial_action, slots, policy.config.gradient_horizon
+        )
+    moved = (plans["float32"] - torch.stack(steps, dim=1)).abs().max()
+    assert (plans["bfloat16"] - plans["float32"]).abs().max() < 0.1 * moved
+    assert all(p.dtype == torch.float32 for p in policy.parameters())  # checkpoints stay float32
+
+
+def test_reset_refreshes_the_reduced_precision_copies(make_policy):
+    policy = make_policy(planning_dtype="bfloat16")
+    copy = policy.planner.dynamics
+    assert copy is not policy.dynamics and copy.head[1].weight.dtype == torch.bfloat16
+    with torch.no_grad():
+        policy.dynamics.head[1].weight.add_(1.0)  # e.g. other weights loaded between episodes
+    assert policy.planner.dynamics is copy
+    policy.reset()
+    torch.testing.assert_close(
+        policy.planner.dynamics.head[1].weight, policy.dynamics.head[1].weight.bfloat16()
+    )
 
 
 @pytest.mark.parametrize("planner", ["gradient", "none"])

@@ -106,9 +106,17 @@ def test_action_scaling_ignores_dataset_statistics():
         torch.testing.assert_close(processed[1], action)
 
 
-def test_unknown_stage_is_a_clear_error():
-    with pytest.raises(ValueError, match="Unknown stage 'world_model': choose one of savi, dynamics, policy"):
-        tiny_config(stage="world_model")
+@pytest.mark.parametrize(
+    ("field", "value", "choices"),
+    [
+        ("stage", "world_model", "savi, dynamics, policy"),
+        ("slot_init", "gaussian", "learned, sampled"),
+        ("planning_dtype", "float16", "float32, bfloat16"),
+    ],
+)
+def test_unknown_choice_is_a_clear_error(field, value, choices):
+    with pytest.raises(ValueError, match=f"Unknown {field} '{value}': choose one of {choices}"):
+        tiny_config(**{field: value})
 
 
 def test_image_size_mismatch_is_a_clear_error():
