@@ -8,8 +8,48 @@ import torch.nn.functional as F  # noqa: N812
 from torch import Tensor, nn
 
 
+class KeyValueCache:
+    """One attention layer's keys and values (B, heads, tokens, head_dim) for all tokens fed so far.
+
+    `extend` adds a call's keys and values and returns all of them. Without autograd they are written in
+    place into buffers that double when full, so a rollout of H steps copies O(H) tokens, not O(H^2); with
+    autograd they are concatenated, because earlier calls saved the old keys for the backward pass.
+    Reusing a cleared cache for the next rollout also spares the allocator fresh (page-faulting) memory.
+    """
+
+    def __init__(self):
+        self.length = 0
+        self._keys: Tensor | None = None
+        self._values: Tensor | None = None
+
+    def extend(self, keys: Tensor, values: Tensor) -> tuple[Tensor, Tensor]:
+        start, end = self.length, self.length + keys.shape[2]
+        if torch.is_grad_enabled():
+            if start:
+                keys = torch.cat([self._keys[:, :, :start], keys], dim=2)
+                values = torch.cat([self._values[:, :, :start], values], dim=2)
+            self._keys, self._values = keys, values
+        else:
+            if self._keys is None or self._keys.shape[2] < end or self._keys.shape[:2] != keys.shape[:2]:
+                self._grow(keys, capacity=2 * end)
+            self._keys[:, :, start:end], self._values[:, :, start:end] = keys, values
+        self.length = end
+        return self._keys[:, :, :end], self._values[:, :, :end]
+
+    def clear(self) -> None:
+        """Forget every token but keep the buffers: another rollout of the same batch reuses them."""
+        self.length = 0
+
+    def _grow(self, like: Tensor, capacity: int) -> None:
+        keys, values = like.new_empty(2, *like.shape[:2], capacity, like.shape[3]).unbind(0)
+        if self.length:
+            keys[:, :, : self.length] = self._keys[:, :, : self.length]
+            values[:, :, : self.length] = self._values[:, :, : self.length]
+        self._keys, self._values = keys, values
+
+
 class MultiHeadAttention(nn.Module):
-    """Multi-head self-attention that can attend to cached keys/values from earlier calls."""
+    """Multi-head self-attention that can also attend to the cached keys/values of earlier calls."""
 
     def __init__(self, dim: int, num_heads: int, head_dim: int):
         super().__init__()
@@ -17,8 +57,8 @@ class MultiHeadAttention(nn.Module):
         self.qkv = nn.Linear(dim, 3 * num_heads * head_dim)
         self.out = nn.Linear(num_heads * head_dim, dim)
 
-    def forward(self, x: Tensor, past_kv: tuple[Tensor, Tensor] | None = None) -> tuple[Tensor, tuple]:
-        """Attend from `x` (B, L, dim) to `past_kv` plus `x` itself; returns the output and the new keys/values.
+    def forward(self, x: Tensor, cache: KeyValueCache | None = None) -> Tensor:
+        """Attend from `x` (B, L, dim) to the tokens in `cache` (extended by `x`'s) plus `x` itself.
 
         Every query sees every key: causality across time comes from feeding time steps one call at a time.
         The attention itself (no weights) runs in float32 whatever the layer's dtype: on CPUs the bfloat16
@@ -27,10 +67,10 @@ class MultiHeadAttention(nn.Module):
         b, length, _ = x.shape
         qkv = self.qkv(x).view(b, length, 3, self.num_heads, self.head_dim).permute(2, 0, 3, 1, 4)
         q, k, v = qkv.float()
-        if past_kv is not None:
-            k, v = torch.cat([past_kv[0], k], dim=2), torch.cat([past_kv[1], v], dim=2)
+        if cache is not None:
+            k, v = cache.extend(k, v)
         y = F.scaled_dot_product_attention(q, k, v).to(x.dtype)
-        return self.out(y.transpose(1, 2).reshape(b, length, -1)), (k, v)
+        return self.out(y.transpose(1, 2).reshape(b, length, -1))
 
 
 class TransformerLayer(nn.Module):
@@ -43,10 +83,9 @@ class TransformerLayer(nn.Module):
         self.norm_mlp = nn.LayerNorm(dim)
         self.mlp = nn.Sequential(nn.Linear(dim, mlp_dim), nn.GELU(), nn.Linear(mlp_dim, dim))
 
-    def forward(self, x: Tensor, past_kv: tuple[Tensor, Tensor] | None = None) -> tuple[Tensor, tuple]:
-        attended, kv = self.attn(self.norm_attn(x), past_kv)
-        x = x + attended
-        return x + self.mlp(self.norm_mlp(x)), kv
+    def forward(self, x: Tensor, cache: KeyValueCache | None = None) -> Tensor:
+        x = x + self.attn(self.norm_attn(x), cache)
+        return x + self.mlp(self.norm_mlp(x))
 
 
 class TransformerEncoder(nn.Module):
@@ -60,7 +99,7 @@ class TransformerEncoder(nn.Module):
 
     def forward(self, x: Tensor) -> Tensor:
         for layer in self.layers:
-            x, _ = layer(x)
+            x = layer(x)
         return x
 
 

@@ -3,10 +3,10 @@
 import torch
 from torch import Tensor, nn
 
-from .blocks import TransformerLayer, sinusoidal_encoding
+from .blocks import KeyValueCache, TransformerLayer, sinusoidal_encoding
 
-# Keys/values of every layer for all time steps seen so far: one (k, v) pair per layer.
-KVCache = list[tuple[Tensor, Tensor]]
+# Keys/values of every layer for all time steps seen so far, one cache per layer.
+KVCache = list[KeyValueCache]
 
 
 class ActionConditionedPredictor(nn.Module):
@@ -39,25 +39,35 @@ class ActionConditionedPredictor(nn.Module):
         )
         self.head = nn.Sequential(nn.LayerNorm(token_dim), nn.Linear(token_dim, slot_dim))
 
+    def new_cache(self) -> KVCache:
+        """An empty key/value cache, one per layer."""
+        return [KeyValueCache() for _ in self.layers]
+
     def step(self, slots: Tensor, action: Tensor, cache: KVCache | None = None) -> tuple[Tensor, KVCache]:
-        """One step: slots (B, N, D) and action (B, A) at time t -> slots at t + 1 and the extended cache.
+        """One step: slots (B, N, D) and action (B, A) at time t -> slots at t + 1 and `cache`, extended in
+        place (a new one when None).
 
         The transformer runs in the dtype of its weights; the slots keep theirs (the residual update is
         added in the slots' dtype), so a reduced-precision copy can plan on float32 slots.
         """
+        if cache is None:
+            cache = self.new_cache()
         dtype = self.slot_proj.weight.dtype
-        t = 0 if cache is None else cache[0][0].shape[2] // slots.shape[1]
+        t = cache[0].length // slots.shape[1]
         time_code = sinusoidal_encoding(torch.tensor(t, device=slots.device), self.token_dim).to(dtype)
         x = self.slot_proj(slots.to(dtype)) + self.action_proj(action.to(dtype))[:, None] + time_code
-        new_cache = []
-        for i, layer in enumerate(self.layers):
-            x, kv = layer(x, None if cache is None else cache[i])
-            new_cache.append(kv)
-        return slots + self.head(x).to(slots.dtype), new_cache
+        for layer, layer_cache in zip(self.layers, cache, strict=True):
+            x = layer(x, layer_cache)
+        return slots + self.head(x).to(slots.dtype), cache
 
-    def rollout(self, slots: Tensor, actions: Tensor) -> Tensor:
-        """Autoregressive rollout from seed slots (B, N, D) under actions (B, H, A) -> slots (B, H, N, D)."""
-        predictions, cache = [], None
+    def rollout(self, slots: Tensor, actions: Tensor, cache: KVCache | None = None) -> Tensor:
+        """Autoregressive rollout from seed slots (B, N, D) under actions (B, H, A) -> slots (B, H, N, D).
+
+        A `cache` from an earlier rollout lends its buffers: it is cleared first.
+        """
+        predictions = []
+        for layer_cache in cache or ():
+            layer_cache.clear()
         for t in range(actions.shape[1]):
             slots, cache = self.step(slots, actions[:, t], cache)
             predictions.append(slots)

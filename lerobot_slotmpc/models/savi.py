@@ -146,7 +146,7 @@ class SAVi(SceneModel):
         features = self.encoder(frame)
         if prev_slots is None:
             return self.corrector(self.first_slots(frame.shape[0]), features, self.first_iterations)
-        return self.corrector(self.transition(prev_slots)[0], features, self.iterations)
+        return self.corrector(self.transition(prev_slots), features, self.iterations)
 
     def first_slots(self, batch_size: int) -> Tensor:
         """The slots (B, N, D) that Slot Attention refines on a video's first frame."""

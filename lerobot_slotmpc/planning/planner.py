@@ -110,10 +110,12 @@ class Planner:
     def _plan_mppi(self, slots: Tensor, goal_slots: Tensor) -> Tensor:
         config, batch = self.config, slots.shape[0]
         cost = goal_cost(config.objective, self.scene, goal_slots)
+        cache = self.dynamics.new_cache()  # its buffers serve every iteration's rollout
 
         def plan_cost(plans: Tensor) -> Tensor:  # (B, S, H, A) -> (B, S)
             samples = plans.shape[1]
-            last = self.dynamics.rollout(slots.repeat_interleave(samples, dim=0), plans.flatten(0, 1))[:, -1]
+            seeds = slots.repeat_interleave(samples, dim=0)
+            last = self.dynamics.rollout(seeds, plans.flatten(0, 1), cache)[:, -1]
             return cost(last.unflatten(0, (batch, samples)))
 
         fixed = self._prior_plans(slots, cost) if config.plan_init == "policy" else None

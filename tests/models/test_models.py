@@ -6,6 +6,7 @@ import torch
 from lerobot_slotmpc.models import (
     ActionConditionedPredictor,
     HolisticAutoencoder,
+    KeyValueCache,
     SAVi,
     SlotAttention,
     SlotPolicy,
@@ -69,6 +70,30 @@ def test_predictor_is_causal_over_time():
     before, after = predictor.rollout(slots, actions), predictor.rollout(slots, changed)
     torch.testing.assert_close(before[:, :3], after[:, :3])
     assert not torch.allclose(before[:, 3:], after[:, 3:])
+
+
+def test_key_value_cache_holds_every_token_fed_with_and_without_autograd():
+    chunks = [torch.randn(2, 3, 4, 5) for _ in range(5)]  # more than the first buffer holds
+    caches = {grad: KeyValueCache() for grad in (True, False)}
+    first = {}
+    for i, chunk in enumerate(chunks):
+        expected = torch.cat(chunks[: i + 1], dim=2)
+        for grad, cache in caches.items():
+            with torch.set_grad_enabled(grad):
+                keys, values = cache.extend(chunk, -chunk)
+            torch.testing.assert_close(keys, expected)
+            torch.testing.assert_close(values, -expected)
+            first.setdefault(grad, keys)
+    for keys in first.values():  # what an earlier call returned is not overwritten by later ones
+        torch.testing.assert_close(keys, chunks[0])
+
+
+def test_predictor_rollout_is_the_same_with_and_without_autograd():
+    predictor = tiny_predictor()
+    slots, actions = torch.randn(2, SLOTS, DIM), torch.randn(2, 7, ACTIONS)
+    with torch.no_grad():
+        cached_in_place = predictor.rollout(slots, actions)
+    torch.testing.assert_close(predictor.rollout(slots, actions.requires_grad_()), cached_in_place)
 
 
 def test_predictor_batch_elements_are_independent():
