@@ -37,7 +37,8 @@ class KeyValueCache:
         return self._keys[:, :, :end], self._values[:, :, :end]
 
     def clear(self) -> None:
-        """Forget every token but keep the buffers: another rollout of the same batch reuses them."""
+        """Forget every token but keep the buffers for another rollout of the same batch (which overwrites
+        what earlier calls returned)."""
         self.length = 0
 
     def _grow(self, like: Tensor, capacity: int) -> None:
