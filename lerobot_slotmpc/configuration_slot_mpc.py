@@ -90,8 +90,8 @@ class SlotMPCConfig(GoalImageConfig):
     mppi_min_std: float = 0.05
     mppi_max_std: float = 2.0
     mppi_temperature: float = 1.0
-    # Precision of the dynamics and prior copies the planner rolls out ("bfloat16" about halves planning
-    # time on CPUs with AVX512-BF16 and on GPUs; slots, costs and actions stay float32).
+    # Precision of the dynamics and prior copies the planner rolls out ("bfloat16" cut planning time by a
+    # quarter to 40% on a 2-core AVX512-BF16 CPU; slots, costs and actions stay float32).
     planning_dtype: str = "float32"
     # Keep the slots the planner expects after each executed action; lerobot-eval then writes
     # <videos_dir>/pred_episode_<n>.mp4 (first environment of each batch) next to the real rollout.
