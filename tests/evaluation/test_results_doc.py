@@ -85,9 +85,28 @@ def test_incomplete_manifests_are_refused(tmp_path):
     path.write_text(json.dumps({"rows": [{"label": "x", "eval_dir": "x"}]}))
     with pytest.raises(ValueError, match="row 'x' lacks train_commands, hardware, training_time"):
         load_manifest(path)
-    path.write_text(json.dumps({"rows": []}))
-    with pytest.raises(ValueError, match="'rows' must list at least one"):
+    path.write_text(json.dumps({"rows": [], "figures": []}))
+    with pytest.raises(ValueError, match="at least one lerobot-eval run in 'rows' or one entry in 'figures'"):
         load_manifest(path)
+
+
+def test_a_manifest_of_figures_alone_gives_a_page_of_pictures(manifest, tmp_path):
+    content = json.loads(manifest.read_text())
+    base = manifest.parent
+    figures = [
+        entry | {"checkpoint": str(base / "ckpt"), "dataset_root": str(base / "data")}
+        for entry in content["figures"]
+    ]
+    path = tmp_path / "manifest.json"
+    path.write_text(json.dumps({"figures": figures, "notes": ["Short runs."]}))
+    main([str(path), "--out", str(tmp_path / "docs")])
+    text = (tmp_path / "docs" / "results.md").read_text()
+    assert "## Notes\n\nShort runs.\n\n## Slot decompositions and predicted rollouts" in text
+    assert "## Success rates" not in text and "## How each run was produced" not in text
+    assert sorted(p.name for p in (tmp_path / "docs").glob("*.png")) == [
+        "rollout_synthetic-scene.png",
+        "slots_synthetic-scene.png",
+    ]
 
 
 def test_bars_are_as_tall_as_their_rates(tmp_path):
