@@ -138,7 +138,14 @@ def split_of(root: Path, episode: int) -> str | None:
 
 
 def figure_section(entry: dict, base: Path, out: Path) -> str:
-    """Draw one figures entry into `out` and return its Markdown."""
+    """Draw one figures entry into `out` and return its Markdown (with a fixed seed: SAVi's sampled initial
+    slots give the same pictures every time)."""
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        return draw_figure(entry, base, out)
+
+
+def draw_figure(entry: dict, base: Path, out: Path) -> str:
     policy = SlotMPCPolicy.from_pretrained(base / entry["checkpoint"]).to("cpu").eval()
     policy.require_trained(("savi", "dynamics"), "Drawing slot decompositions and predicted rollouts")
     reader = EpisodeReader(base / entry["dataset_root"], policy.config.image_key)

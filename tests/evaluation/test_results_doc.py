@@ -24,7 +24,7 @@ def manifest(tmp_path_factory):
     root = tmp_path_factory.mktemp("results")
     write_eval_dir(root / "gradient", [True] * 32 + [False] * 18, planning_seconds=[0.2, 0.4])
     write_eval_dir(root / "prior", [True, False])
-    trained_policy().save_pretrained(root / "ckpt")
+    trained_policy(slot_init="sampled").save_pretrained(root / "ckpt")  # random first slots, seeded pictures
     write_synthetic_dataset(root / "data", episodes=1, length=7)
     commands = {"hardware": "2-core CPU", "training_time": "3 min"}
     content = {
