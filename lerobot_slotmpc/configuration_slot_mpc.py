@@ -7,7 +7,7 @@ from lerobot.optim import AdamConfig
 from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig, LRSchedulerConfig
 
 from .goal_image import GoalImageConfig
-from .models.savi import SLOT_INITS
+from .models.savi import SLOT_INITS, TRANSITION_NORMS
 
 STAGES = ("savi", "dynamics", "policy")
 SCENE_MODELS = ("savi", "autoencoder")
@@ -44,6 +44,7 @@ class SlotMPCConfig(GoalImageConfig):
     decoder_broadcast_size: int = 8
     transition_heads: int = 4
     transition_mlp_dim: int = 512
+    transition_norm: str = "pre"  # "pre": PlaySlot's pre-LN transition; "post": the original SAVi's post-LN
     autoencoder_latent_dim: int = 512
 
     # --- cOCVP dynamics.
@@ -103,6 +104,7 @@ class SlotMPCConfig(GoalImageConfig):
             ("stage", self.stage, STAGES),
             ("scene_model", self.scene_model, SCENE_MODELS),
             ("slot_init", self.slot_init, SLOT_INITS),
+            ("transition_norm", self.transition_norm, TRANSITION_NORMS),
             ("planner", self.planner, PLANNERS),
             ("plan_init", self.plan_init, PLAN_INITS),
             ("objective", self.objective, OBJECTIVES),

@@ -46,6 +46,7 @@ def build_scene_model(config: SlotMPCConfig) -> SceneModel:
         first_iterations=config.first_frame_iterations,
         iterations=config.iterations,
         slot_init=config.slot_init,
+        transition_norm=config.transition_norm,
     )
 
 

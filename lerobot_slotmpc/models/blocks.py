@@ -75,16 +75,21 @@ class MultiHeadAttention(nn.Module):
 
 
 class TransformerLayer(nn.Module):
-    """Pre-LN transformer layer: x + MHSA(LN(x)), then x + MLP(LN(x)) with a GELU MLP."""
+    """Transformer layer with a GELU MLP: pre-LN, x + MHSA(LN(x)) then x + MLP(LN(x)); or, with
+    `norm_first=False`, post-LN, LN(x + MHSA(x)) then LN(x + MLP(x)), whose outputs are layer-normalised."""
 
-    def __init__(self, dim: int, num_heads: int, head_dim: int, mlp_dim: int):
+    def __init__(self, dim: int, num_heads: int, head_dim: int, mlp_dim: int, norm_first: bool = True):
         super().__init__()
+        self.norm_first = norm_first
         self.norm_attn = nn.LayerNorm(dim)
         self.attn = MultiHeadAttention(dim, num_heads, head_dim)
         self.norm_mlp = nn.LayerNorm(dim)
         self.mlp = nn.Sequential(nn.Linear(dim, mlp_dim), nn.GELU(), nn.Linear(mlp_dim, dim))
 
     def forward(self, x: Tensor, cache: KeyValueCache | None = None) -> Tensor:
+        if not self.norm_first:
+            x = self.norm_attn(x + self.attn(x, cache))
+            return self.norm_mlp(x + self.mlp(x))
         x = x + self.attn(self.norm_attn(x), cache)
         return x + self.mlp(self.norm_mlp(x))
 

@@ -9,6 +9,7 @@ from torch import Tensor, nn
 from .blocks import PositionEmbedding, SceneDecoding, SceneModel, TransformerLayer
 
 SLOT_INITS = ("learned", "sampled")
+TRANSITION_NORMS = ("pre", "post")
 
 
 class SlotAttention(nn.Module):
@@ -104,6 +105,8 @@ class SAVi(SceneModel):
     starts from the transition model's prediction of the previous slots and refines them `iterations` times.
     Initial slots are either `num_slots` learned vectors (`slot_init="learned"`) or drawn for every video
     from one learned Gaussian shared by all slots (`slot_init="sampled"`), which makes slots exchangeable.
+    The transition is a pre-LN transformer layer as in PlaySlot (`transition_norm="pre"`) or a post-LN one as
+    in the original SAVi (`"post"`), whose layer-normalised output keeps tracked slots from growing.
     """
 
     def __init__(
@@ -122,6 +125,7 @@ class SAVi(SceneModel):
         first_iterations: int = 3,
         iterations: int = 1,
         slot_init: str = "learned",
+        transition_norm: str = "pre",
     ):
         super().__init__()
         self.num_slots, self.slot_dim = num_slots, slot_dim
@@ -137,8 +141,16 @@ class SAVi(SceneModel):
             self.slot_log_std = nn.Parameter(torch.full((slot_dim,), math.log(scale)))
         self.encoder = ConvEncoder(image_size, encoder_channels, encoder_layers, slot_dim)
         self.corrector = SlotAttention(slot_dim, slot_dim, slot_mlp_dim)
+        if transition_norm not in TRANSITION_NORMS:
+            raise ValueError(
+                f"Unknown transition_norm '{transition_norm}': choose one of {', '.join(TRANSITION_NORMS)}."
+            )
         self.transition = TransformerLayer(
-            slot_dim, transition_heads, slot_dim // transition_heads, transition_mlp_dim
+            slot_dim,
+            transition_heads,
+            slot_dim // transition_heads,
+            transition_mlp_dim,
+            norm_first=transition_norm == "pre",
         )
         self.decoder = BroadcastDecoder(slot_dim, image_size, decoder_channels, decoder_broadcast_size)
 

@@ -16,7 +16,7 @@ torch.manual_seed(0)
 SLOTS, DIM, ACTIONS = 4, 16, 4
 
 
-def tiny_savi(image_size=32, broadcast=8, slot_init="learned") -> SAVi:
+def tiny_savi(image_size=32, broadcast=8, **choices) -> SAVi:
     return SAVi(
         num_slots=SLOTS,
         slot_dim=DIM,
@@ -28,7 +28,7 @@ def tiny_savi(image_size=32, broadcast=8, slot_init="learned") -> SAVi:
         slot_mlp_dim=32,
         transition_heads=2,
         transition_mlp_dim=32,
-        slot_init=slot_init,
+        **choices,
     ).eval()
 
 
@@ -135,9 +135,22 @@ def test_sampled_slot_init_draws_exchangeable_slots_and_learns_their_gaussian():
     assert savi.slot_mean.grad.abs().sum() > 0 and savi.slot_log_std.grad.abs().sum() > 0
 
 
-def test_unknown_slot_init_is_a_clear_error():
-    with pytest.raises(ValueError, match="slot_init 'gaussian'.*learned, sampled"):
-        tiny_savi(slot_init="gaussian")
+@pytest.mark.parametrize(
+    ("field", "value", "choices"),
+    [("slot_init", "gaussian", "learned, sampled"), ("transition_norm", "mid", "pre, post")],
+)
+def test_unknown_savi_choice_is_a_clear_error(field, value, choices):
+    with pytest.raises(ValueError, match=f"{field} '{value}'.*{choices}"):
+        tiny_savi(**{field: value})
+
+
+def test_post_ln_transition_normalises_what_it_passes_on_and_pre_ln_does_not():
+    slots = 100 * torch.randn(2, SLOTS, DIM)
+    with torch.no_grad():
+        post, pre = (tiny_savi(transition_norm=norm).transition(slots) for norm in ("post", "pre"))
+    torch.testing.assert_close(post.mean(-1), torch.zeros(2, SLOTS), atol=1e-4, rtol=0)
+    torch.testing.assert_close(post.std(-1, unbiased=False), torch.ones(2, SLOTS), atol=1e-3, rtol=0)
+    assert pre.norm(dim=-1).mean() > 10 * post.norm(dim=-1).mean()
 
 
 def test_broadcast_size_must_divide_the_image():

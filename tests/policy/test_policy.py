@@ -111,6 +111,7 @@ def test_action_scaling_ignores_dataset_statistics():
     [
         ("stage", "world_model", "savi, dynamics, policy"),
         ("slot_init", "gaussian", "learned, sampled"),
+        ("transition_norm", "sandwich", "pre, post"),
         ("planning_dtype", "float16", "float32, bfloat16"),
     ],
 )
