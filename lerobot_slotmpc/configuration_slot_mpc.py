@@ -7,6 +7,7 @@ from lerobot.optim import AdamConfig
 from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig, LRSchedulerConfig
 
 from .goal_image import GoalImageConfig
+from .models.blocks import require_choice
 from .models.savi import SLOT_INITS, TRANSITION_NORMS
 
 STAGES = ("savi", "dynamics", "policy")
@@ -110,8 +111,7 @@ class SlotMPCConfig(GoalImageConfig):
             ("objective", self.objective, OBJECTIVES),
             ("planning_dtype", self.planning_dtype, PLANNING_DTYPES),
         ):
-            if value not in choices:
-                raise ValueError(f"Unknown {name} '{value}': choose one of {', '.join(choices)}.")
+            require_choice(name, value, choices)
         if min(self.gradient_iterations, self.mppi_iterations, self.gradient_horizon, self.mppi_horizon) < 1:
             raise ValueError("planner horizons and iteration counts must be at least 1.")
         if self.mppi_elites > self.mppi_samples or self.mppi_policy_samples > self.mppi_samples:

@@ -8,6 +8,12 @@ import torch.nn.functional as F  # noqa: N812
 from torch import Tensor, nn
 
 
+def require_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
+    """Refuse a setting that is not one of `choices`, naming the setting and the valid values."""
+    if value not in choices:
+        raise ValueError(f"Unknown {name} '{value}': choose one of {', '.join(choices)}.")
+
+
 class KeyValueCache:
     """One attention layer's keys and values (B, heads, tokens, head_dim) for all tokens fed so far.
 

@@ -6,7 +6,7 @@ import math
 import torch
 from torch import Tensor, nn
 
-from .blocks import PositionEmbedding, SceneDecoding, SceneModel, TransformerLayer
+from .blocks import PositionEmbedding, SceneDecoding, SceneModel, TransformerLayer, require_choice
 
 SLOT_INITS = ("learned", "sampled")
 TRANSITION_NORMS = ("pre", "post")
@@ -130,8 +130,8 @@ class SAVi(SceneModel):
         super().__init__()
         self.num_slots, self.slot_dim = num_slots, slot_dim
         self.first_iterations, self.iterations = first_iterations, iterations
-        if slot_init not in SLOT_INITS:
-            raise ValueError(f"Unknown slot_init '{slot_init}': choose one of {', '.join(SLOT_INITS)}.")
+        require_choice("slot_init", slot_init, SLOT_INITS)
+        require_choice("transition_norm", transition_norm, TRANSITION_NORMS)
         self.slot_init = slot_init
         scale = slot_dim**-0.5
         if slot_init == "learned":
@@ -141,10 +141,6 @@ class SAVi(SceneModel):
             self.slot_log_std = nn.Parameter(torch.full((slot_dim,), math.log(scale)))
         self.encoder = ConvEncoder(image_size, encoder_channels, encoder_layers, slot_dim)
         self.corrector = SlotAttention(slot_dim, slot_dim, slot_mlp_dim)
-        if transition_norm not in TRANSITION_NORMS:
-            raise ValueError(
-                f"Unknown transition_norm '{transition_norm}': choose one of {', '.join(TRANSITION_NORMS)}."
-            )
         self.transition = TransformerLayer(
             slot_dim,
             transition_heads,
