@@ -13,7 +13,13 @@ TRANSITION_NORMS = ("pre", "post")
 
 
 class SlotAttention(nn.Module):
-    """Slot Attention: slots compete for input locations (softmax over slots), then a GRU + residual MLP."""
+    """Slot Attention: slots compete for input locations (softmax over slots), then a GRU + residual MLP.
+
+    The keys and values of the L input locations are never formed: q . (W_k x) = (q W_k) . x, and the
+    attention-weighted mean of W_v x is W_v applied to the weighted mean of x. Projecting the N slots
+    instead of the L locations gives the same result with about L / N times fewer multiplications (N = 4
+    slots against L = 4096 locations of a 64x64 frame).
+    """
 
     def __init__(self, slot_dim: int, input_dim: int, mlp_dim: int, eps: float = 1e-8):
         super().__init__()
@@ -32,13 +38,13 @@ class SlotAttention(nn.Module):
     def forward(self, slots: Tensor, inputs: Tensor, iterations: int) -> Tensor:
         """Refine `slots` (B, N, D) against `inputs` (B, L, input_dim) for `iterations` steps."""
         inputs = self.norm_inputs(inputs)
-        keys, values = self.to_k(inputs), self.to_v(inputs)
         b, n, d = slots.shape
         for _ in range(iterations):
-            logits = self.to_q(self.norm_slots(slots)) @ keys.transpose(1, 2) * self.scale  # (B, N, L)
+            queries = self.to_q(self.norm_slots(slots)) @ self.to_k.weight  # (B, N, input_dim)
+            logits = queries @ inputs.transpose(1, 2) * self.scale  # (B, N, L)
             attn = logits.softmax(dim=1) + self.eps
-            updates = (attn / attn.sum(dim=-1, keepdim=True)) @ values  # weighted mean over locations
-            slots = self.gru(updates.reshape(-1, d), slots.reshape(-1, d)).view(b, n, d)
+            pooled = (attn / attn.sum(dim=-1, keepdim=True)) @ inputs  # weighted mean over locations
+            slots = self.gru(self.to_v(pooled).reshape(-1, d), slots.reshape(-1, d)).view(b, n, d)
             slots = slots + self.mlp(self.norm_mlp(slots))
         return slots
 

@@ -45,6 +45,22 @@ def test_slot_attention_is_permutation_equivariant():
     torch.testing.assert_close(attention(slots[:, perm], inputs, 3), attention(slots, inputs, 3)[:, perm])
 
 
+def test_slot_attention_equals_attention_over_projected_locations():
+    """Slot Attention as published: keys and values of every input location, then the weighted mean."""
+    attention = SlotAttention(DIM, 8, 32)
+    slots, inputs = torch.randn(3, SLOTS, DIM), torch.randn(3, 50, 8)
+    expected = slots
+    normed = attention.norm_inputs(inputs)
+    keys, values = attention.to_k(normed), attention.to_v(normed)
+    for _ in range(3):
+        logits = attention.to_q(attention.norm_slots(expected)) @ keys.transpose(1, 2) * attention.scale
+        weights = logits.softmax(dim=1) + attention.eps
+        updates = (weights / weights.sum(dim=-1, keepdim=True)) @ values
+        expected = attention.gru(updates.flatten(0, 1), expected.flatten(0, 1)).view_as(expected)
+        expected = expected + attention.mlp(attention.norm_mlp(expected))
+    torch.testing.assert_close(attention(slots, inputs, 3), expected)
+
+
 def test_predictor_is_permutation_equivariant():
     predictor = tiny_predictor()
     slots, actions = torch.randn(2, SLOTS, DIM), torch.randn(2, 5, ACTIONS)
