@@ -16,7 +16,8 @@ from .rollout import rollout_feedback
 
 
 class Planner:
-    """Holds the planning settings and the state carried between steps of an episode (MPPI's warm start).
+    """Holds the planning settings and the state carried between steps of an episode (MPPI's warm start and
+    rollout buffers).
 
     It references the policy's modules and owns no parameters; with `config.planning_dtype` other than
     float32 it rolls out copies of the dynamics and prior in that dtype, made at the first plan after each
@@ -40,8 +41,11 @@ class Planner:
         return self.config.planner == "none" or self.config.plan_init == "policy"
 
     def reset(self) -> None:
-        """Forget the warm start of the previous episode and the planning-dtype copies of the modules."""
+        """Forget the previous episode's warm start and rollout buffers and the planning-dtype copies."""
         self._prev_mean: Tensor | None = None  # MPPI's last mean (B, H, A)
+        # Key/value buffers of MPPI's sampled and policy-prior rollouts, reused at every step of an episode
+        # instead of being allocated and grown anew.
+        self._sample_cache, self._prior_cache = self._models[0].new_cache(), self._models[0].new_cache()
         self._planning_models: tuple[ActionConditionedPredictor, SlotPolicy] | None = None
 
     def _planning_copies(self) -> tuple[ActionConditionedPredictor, SlotPolicy]:
@@ -110,12 +114,11 @@ class Planner:
     def _plan_mppi(self, slots: Tensor, goal_slots: Tensor) -> Tensor:
         config, batch = self.config, slots.shape[0]
         cost = goal_cost(config.objective, self.scene, goal_slots)
-        cache = self.dynamics.new_cache()  # its buffers serve every iteration's rollout
 
         def plan_cost(plans: Tensor) -> Tensor:  # (B, S, H, A) -> (B, S)
             samples = plans.shape[1]
             seeds = slots.repeat_interleave(samples, dim=0)
-            last = self.dynamics.rollout(seeds, plans.flatten(0, 1), cache)[:, -1]
+            last = self.dynamics.rollout(seeds, plans.flatten(0, 1), self._sample_cache)[:, -1]
             return cost(last.unflatten(0, (batch, samples)))
 
         fixed = self._prior_plans(slots, cost) if config.plan_init == "policy" else None
@@ -149,6 +152,8 @@ class Planner:
             return self.clip(self.initial_action(state) + next(steps_noise))
 
         repeated = slots.repeat_interleave(copies, dim=0)
-        steps, last = rollout_feedback(self.dynamics, noisy_prior, repeated, config.mppi_horizon)
+        steps, last = rollout_feedback(
+            self.dynamics, noisy_prior, repeated, config.mppi_horizon, self._prior_cache
+        )
         plans = torch.stack(steps, dim=1).unflatten(0, (batch, copies))
         return plans, cost(last.unflatten(0, (batch, copies)))

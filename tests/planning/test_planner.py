@@ -41,6 +41,21 @@ def test_gradient_mpc_lowers_the_objective_of_its_initial_plan(make_policy, enco
     assert (final_cost(policy, slots, goal, planned) < final_cost(policy, slots, goal, initial)).all()
 
 
+def test_rollout_feedback_reuses_a_lent_cache_without_changing_the_rollout(make_policy, encode):
+    policy = make_policy()
+    slots, _ = encode(policy)
+    act, horizon = policy.planner.initial_action, policy.config.mppi_horizon
+    cache = policy.dynamics.new_cache()
+    with torch.no_grad():
+        rollout_feedback(policy.dynamics, act, slots.flip(0), horizon, cache)  # another problem first
+        buffer = cache[0]._keys.data_ptr()
+        lent_steps, lent_last = rollout_feedback(policy.dynamics, act, slots, horizon, cache)
+        steps, last = rollout_feedback(policy.dynamics, act, slots, horizon)
+    assert cache[0]._keys.data_ptr() == buffer
+    torch.testing.assert_close(torch.stack(lent_steps), torch.stack(steps))
+    torch.testing.assert_close(lent_last, last)
+
+
 def test_descend_takes_clipped_gradient_steps():
     target = torch.tensor([[[0.2, 3.0]]])
 
