@@ -4,11 +4,13 @@ Builds randomly initialised policies (4 slots x 128, predictor 4 x 256, 64x64 im
 under `torch.inference_mode()` as lerobot-eval does (current-frame encoding plus planning; the goal image is
 encoded once), and prints the median milliseconds per call after warm-up; the last line is one JSON object.
 Calls go round-robin over the configurations, so a slower spell of a shared machine hits all of them alike.
-On the CPU it uses one thread unless told otherwise: in a control loop the simulator or robot I/O needs the
-other cores, and on shared cores OpenMP threads wait on preempted peers (measured many times slower).
+On the CPU it uses torch's default thread count (all cores), as lerobot-eval does; `--threads 1` measures
+planning that leaves the other cores to a simulator or robot I/O running at the same time. `--set` changes
+planner settings (the time/quality knobs such as `mppi_samples` or `gradient_iterations`) for every run.
 Usage:
 
     python benchmarks/planning.py [--calls 10] [--threads 1] [--device cuda] [--dtypes float32 bfloat16]
+                                  [--set mppi_samples=32 gradient_horizon=15]
 """
 
 import argparse
@@ -25,9 +27,25 @@ from lerobot_slotmpc.configuration_slot_mpc import PLANNING_DTYPES
 PLANNERS = {"gradient": "gradient_ms", "mppi": "mppi_ms", "none": "policy_only_ms"}
 
 
-def planning_policy(planner: str, dtype: str, device: str) -> SlotMPCPolicy:
+def planning_policy(planner: str, dtype: str, device: str, settings: dict) -> SlotMPCPolicy:
     torch.manual_seed(0)
-    return make_policy("savi", device, planner=planner, planning_dtype=dtype).eval()
+    return make_policy("savi", device, planner=planner, planning_dtype=dtype, **settings).eval()
+
+
+def parse_settings(pairs: list[str]) -> dict:
+    """`FIELD=VALUE` pairs -> config overrides; values are read as JSON (numbers, booleans) or else strings."""
+    settings = {}
+    for pair in pairs:
+        field, sep, value = pair.partition("=")
+        if not sep or field in ("planner", "planning_dtype"):
+            raise SystemExit(
+                f"--set takes FIELD=VALUE other than planner/planning_dtype (see --dtypes), got '{pair}'"
+            )
+        try:
+            settings[field] = json.loads(value)
+        except json.JSONDecodeError:
+            settings[field] = value
+    return settings
 
 
 def timed_call(policy: SlotMPCPolicy, observation: dict[str, torch.Tensor], device: str) -> float:
@@ -44,13 +62,15 @@ def main() -> None:
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     parser.add_argument("--calls", type=int, default=10, help="timed calls per configuration, after warm-up")
     parser.add_argument("--warmup", type=int, default=2)
-    parser.add_argument("--threads", type=int, default=1, help="torch.set_num_threads on the CPU")
+    parser.add_argument("--threads", type=int, help="torch.set_num_threads on the CPU (default: torch's)")
     parser.add_argument("--dtypes", nargs="+", default=list(PLANNING_DTYPES), choices=PLANNING_DTYPES)
+    parser.add_argument("--set", nargs="+", default=[], metavar="FIELD=VALUE", help="planner settings")
     args = parser.parse_args()
-    if args.device == "cpu":
+    settings = parse_settings(args.set)
+    if args.device == "cpu" and args.threads:
         torch.set_num_threads(args.threads)
     configurations = [(planner, dtype) for dtype in args.dtypes for planner in PLANNERS]
-    policies = {c: planning_policy(*c, args.device) for c in configurations}
+    policies = {c: planning_policy(*c, args.device, settings) for c in configurations}
     config = policies[configurations[0]].config
     observation = {
         key: torch.rand(1, 3, 64, 64, device=args.device) for key in (config.image_key, config.goal_image_key)
@@ -64,7 +84,7 @@ def main() -> None:
             if i >= args.warmup:
                 times[c].append(elapsed)
     device_name = torch.cuda.get_device_name() if args.device == "cuda" else "cpu"
-    result = {"device": device_name, "threads": torch.get_num_threads()}
+    result = {"device": device_name, "threads": torch.get_num_threads(), "settings": settings}
     for (planner, dtype), values in times.items():
         key = PLANNERS[planner] if dtype == "float32" else f"{PLANNERS[planner]}_{dtype}"
         result[key] = round(statistics.median(values), 1)
