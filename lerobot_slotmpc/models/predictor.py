@@ -9,6 +9,13 @@ from .blocks import KeyValueCache, TransformerLayer, sinusoidal_encoding
 KVCache = list[KeyValueCache]
 
 
+def cleared(cache: KVCache | None) -> KVCache | None:
+    """`cache` emptied for a new rollout, its buffers kept (None stays None)."""
+    for layer_cache in cache or ():
+        layer_cache.clear()
+    return cache
+
+
 class ActionConditionedPredictor(nn.Module):
     """Predicts the next step's slots from all past slots and actions.
 
@@ -65,9 +72,7 @@ class ActionConditionedPredictor(nn.Module):
 
         A `cache` from an earlier rollout lends its buffers: it is cleared first.
         """
-        predictions = []
-        for layer_cache in cache or ():
-            layer_cache.clear()
+        predictions, cache = [], cleared(cache)
         for t in range(actions.shape[1]):
             slots, cache = self.step(slots, actions[:, t], cache)
             predictions.append(slots)

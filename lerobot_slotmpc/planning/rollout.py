@@ -6,7 +6,7 @@ import torch
 from torch import Tensor
 
 from ..models import ActionConditionedPredictor
-from ..models.predictor import KVCache
+from ..models.predictor import KVCache, cleared
 
 
 def rollout_feedback(
@@ -23,9 +23,7 @@ def rollout_feedback(
     respect to the plan (not through `act`), so this rollout is also gradient MPC's first forward pass.
     A `cache` from an earlier rollout lends its buffers, as in `ActionConditionedPredictor.rollout`.
     """
-    actions = []
-    for layer_cache in cache or ():
-        layer_cache.clear()
+    actions, cache = [], cleared(cache)
     for _ in range(horizon):
         with torch.no_grad():
             action = act(slots)
