@@ -23,15 +23,18 @@ from planning import planning_policy  # this folder's sibling benchmark
 from torch import nn
 
 from lerobot_slotmpc.models import ActionConditionedPredictor
+from lerobot_slotmpc.planning.objectives import goal_cost
 
 
-def forward_backward(dynamics: ActionConditionedPredictor, slots: torch.Tensor, horizon: int) -> Callable:
-    """One gradient-MPC iteration: roll `horizon` actions out and differentiate the last slots' cost."""
+def forward_backward(
+    dynamics: ActionConditionedPredictor, cost: Callable, slots: torch.Tensor, horizon: int
+) -> Callable:
+    """One gradient-MPC iteration: roll `horizon` actions out and differentiate the last slots' goal cost."""
     actions = torch.zeros(slots.shape[0], horizon, dynamics.action_proj.in_features, device=slots.device)
 
     def run():
         plan = actions.clone().requires_grad_()
-        torch.autograd.grad(dynamics.rollout(slots, plan)[:, -1].pow(2).sum(), plan)
+        torch.autograd.grad(cost(dynamics.rollout(slots, plan)[:, -1:]).sum(), plan)
 
     return run
 
@@ -67,6 +70,7 @@ def main() -> None:
     observation = {config.image_key: frame, config.goal_image_key: torch.rand_like(frame)}
     with torch.no_grad():
         slots = policy.scene.encode_frame(frame)
+        cost = goal_cost(config.objective, policy.scene, policy.scene.encode_frame(torch.rand_like(frame)))
     small = ActionConditionedPredictor(
         slot_dim=slots.shape[-1],
         action_dim=policy.dynamics.action_proj.in_features,
@@ -78,9 +82,9 @@ def main() -> None:
         "select_action": lambda: policy.select_action(observation),
         "encode_frame": lambda: policy.scene.encode_frame(frame, slots),
         "prior": lambda: policy.prior(slots),
-        "forward_backward": forward_backward(policy.dynamics, slots, horizon),
+        "forward_backward": forward_backward(policy.dynamics, cost, slots, horizon),
         "forward_backward_matmuls": matrix_products(policy.dynamics, slots.shape[1], horizon),
-        "forward_backward_small_widths": forward_backward(small, slots, horizon),
+        "forward_backward_small_widths": forward_backward(small, cost, slots, horizon),
     }
     grad_parts = ("forward_backward", "forward_backward_small_widths")
     policy.reset()
@@ -94,8 +98,12 @@ def main() -> None:
                     torch.cuda.synchronize()
                 if i >= 3:
                     times[name].append((time.perf_counter() - start) * 1000)
-    result = {"device": torch.cuda.get_device_name() if device == "cuda" else "cpu"}
-    result["threads"], result["horizon"], result["iterations"] = torch.get_num_threads(), horizon, iterations
+    result = {
+        "device": torch.cuda.get_device_name() if device == "cuda" else "cpu",
+        "threads": torch.get_num_threads(),
+        "horizon": horizon,
+        "iterations": iterations,
+    }
     result |= {f"{name}_ms": round(statistics.median(values), 2) for name, values in times.items()}
     parts_sum = (
         result["encode_frame_ms"] + horizon * result["prior_ms"] + iterations * result["forward_backward_ms"]
