@@ -41,8 +41,10 @@ class SlotMPCConfig(GoalImageConfig):
     slot_init: str = "learned"  # "learned": one vector per slot; "sampled": a shared learned Gaussian
     encoder_channels: int = 32
     encoder_layers: int = 4
+    encoder_downsample: int = 1  # >1: the first log2(downsample) encoder convolutions have stride 2
     decoder_channels: int = 64
     decoder_broadcast_size: int = 8
+    decoder_resolution: int | None = None  # decode at this size, then resize bilinearly; None: image_size
     transition_heads: int = 4
     transition_mlp_dim: int = 512
     transition_norm: str = "pre"  # "pre": PlaySlot's pre-LN transition; "post": the original SAVi's post-LN

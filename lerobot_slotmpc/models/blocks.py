@@ -141,6 +141,14 @@ class PositionEmbedding(nn.Module):
         return x + self.proj(self.grid[None])
 
 
+def power_of_two_exponent(name: str, value: float) -> int:
+    """The integer k >= 0 with 2**k == value; a clear error naming the setting otherwise."""
+    exponent = math.log2(value) if value > 0 else -1.0
+    if not exponent.is_integer() or exponent < 0:
+        raise ValueError(f"{name} must be a power of two (1, 2, 4, ...), got {value:g}")
+    return int(exponent)
+
+
 def num_halvings_to_4x4(image_size: int) -> int:
     """How many stride-2 steps take an `image_size` square down to 4x4 (it must be 4 times a power of two)."""
     halvings = (image_size // 4).bit_length() - 1

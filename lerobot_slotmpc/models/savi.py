@@ -4,9 +4,17 @@ spatial broadcast decoder)."""
 import math
 
 import torch
+import torch.nn.functional as F  # noqa: N812
 from torch import Tensor, nn
 
-from .blocks import PositionEmbedding, SceneDecoding, SceneModel, TransformerLayer, require_choice
+from .blocks import (
+    PositionEmbedding,
+    SceneDecoding,
+    SceneModel,
+    TransformerLayer,
+    power_of_two_exponent,
+    require_choice,
+)
 
 SLOT_INITS = ("learned", "sampled")
 TRANSITION_NORMS = ("pre", "post")
@@ -50,17 +58,30 @@ class SlotAttention(nn.Module):
 
 
 class ConvEncoder(nn.Module):
-    """Stride-1 5x5 CNN with a coordinate embedding, then a per-location MLP: image -> (B, H*W, out_dim)."""
+    """5x5 CNN with a coordinate embedding, then a per-location MLP: image -> (B, H*W / downsample^2, out_dim).
 
-    def __init__(self, image_size: int, channels: int, num_layers: int, out_dim: int):
+    With `downsample` > 1 the first log2(downsample) convolutions have stride 2, so Slot Attention reads a
+    coarser feature map (downsample 2: a quarter of the locations).
+    """
+
+    def __init__(self, image_size: int, channels: int, num_layers: int, out_dim: int, downsample: int = 1):
         super().__init__()
+        strided = power_of_two_exponent("encoder downsample", downsample)
+        if strided > num_layers or image_size % downsample:
+            raise ValueError(
+                f"encoder downsample {downsample} needs at least {strided} encoder layers and an image size "
+                f"divisible by it (got {num_layers} layers, image size {image_size})"
+            )
         layers: list[nn.Module] = []
         for i in range(num_layers):
-            layers.append(nn.Conv2d(3 if i == 0 else channels, channels, kernel_size=5, padding=2))
+            stride = 2 if i < strided else 1
+            in_channels = 3 if i == 0 else channels
+            layers.append(nn.Conv2d(in_channels, channels, kernel_size=5, stride=stride, padding=2))
             if i < num_layers - 1:
                 layers.append(nn.ReLU())
         self.cnn = nn.Sequential(*layers)
-        self.pos = PositionEmbedding(channels, image_size, image_size)
+        size = image_size // downsample
+        self.pos = PositionEmbedding(channels, size, size)
         self.mlp = nn.Sequential(
             nn.LayerNorm(channels), nn.Linear(channels, out_dim), nn.ReLU(), nn.Linear(out_dim, out_dim)
         )
@@ -71,21 +92,32 @@ class ConvEncoder(nn.Module):
 
 
 class BroadcastDecoder(nn.Module):
-    """Spatial broadcast decoder: each slot is tiled on a small grid and upsampled to RGB + a mask logit."""
+    """Spatial broadcast decoder: each slot is tiled on a small grid and upsampled to RGB + a mask logit.
 
-    def __init__(self, slot_dim: int, image_size: int, channels: int, broadcast_size: int):
+    The transposed convolutions upsample to `resolution` (default: the image size); a smaller resolution
+    decodes there and bilinearly resizes the RGB and mask logits to the image size, which is cheaper.
+    """
+
+    def __init__(
+        self,
+        slot_dim: int,
+        image_size: int,
+        channels: int,
+        broadcast_size: int,
+        resolution: int | None = None,
+    ):
         super().__init__()
-        num_upsamples = math.log2(image_size / broadcast_size)
-        if not num_upsamples.is_integer() or num_upsamples < 0:
-            raise ValueError(
-                f"decoder broadcast size {broadcast_size} must be the image size {image_size} divided by a "
-                "power of two"
-            )
-        self.broadcast_size = broadcast_size
+        resolution = resolution or image_size
+        if resolution > image_size:
+            raise ValueError(f"decoder resolution {resolution} exceeds the image size {image_size}")
+        num_upsamples = power_of_two_exponent(
+            f"decoder resolution {resolution} divided by the broadcast size", resolution / broadcast_size
+        )
+        self.broadcast_size, self.image_size = broadcast_size, image_size
         self.pos = PositionEmbedding(slot_dim, broadcast_size, broadcast_size)
         layers: list[nn.Module] = []
         in_channels = slot_dim
-        for _ in range(int(num_upsamples)):
+        for _ in range(num_upsamples):
             layers += [
                 nn.ConvTranspose2d(in_channels, channels, 5, stride=2, padding=2, output_padding=1),
                 nn.ReLU(),
@@ -99,6 +131,8 @@ class BroadcastDecoder(nn.Module):
         *lead, n, d = slots.shape
         grid = slots.reshape(-1, d, 1, 1).expand(-1, -1, self.broadcast_size, self.broadcast_size)
         out = self.cnn(self.pos(grid))
+        if out.shape[-1] != self.image_size:
+            out = F.interpolate(out, size=self.image_size, mode="bilinear", align_corners=False)
         out = out.view(*lead, n, 4, *out.shape[-2:])
         rgb, masks = out[..., :3, :, :], out[..., 3:, :, :].softmax(dim=-4)
         return SceneDecoding((rgb * masks).sum(dim=-4), rgb, masks)
@@ -126,6 +160,8 @@ class SAVi(SceneModel):
         decoder_channels: int,
         decoder_broadcast_size: int,
         slot_mlp_dim: int,
+        encoder_downsample: int = 1,
+        decoder_resolution: int | None = None,
         transition_heads: int,
         transition_mlp_dim: int,
         first_iterations: int = 3,
@@ -145,7 +181,7 @@ class SAVi(SceneModel):
         else:
             self.slot_mean = nn.Parameter(torch.randn(slot_dim) * scale)
             self.slot_log_std = nn.Parameter(torch.full((slot_dim,), math.log(scale)))
-        self.encoder = ConvEncoder(image_size, encoder_channels, encoder_layers, slot_dim)
+        self.encoder = ConvEncoder(image_size, encoder_channels, encoder_layers, slot_dim, encoder_downsample)
         self.corrector = SlotAttention(slot_dim, slot_dim, slot_mlp_dim)
         self.transition = TransformerLayer(
             slot_dim,
@@ -154,7 +190,9 @@ class SAVi(SceneModel):
             transition_mlp_dim,
             norm_first=transition_norm == "pre",
         )
-        self.decoder = BroadcastDecoder(slot_dim, image_size, decoder_channels, decoder_broadcast_size)
+        self.decoder = BroadcastDecoder(
+            slot_dim, image_size, decoder_channels, decoder_broadcast_size, decoder_resolution
+        )
 
     def encode_frame(self, frame: Tensor, prev_slots: Tensor | None = None) -> Tensor:
         features = self.encoder(frame)

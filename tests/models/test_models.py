@@ -120,9 +120,16 @@ def test_predictor_batch_elements_are_independent():
         torch.testing.assert_close(joint[i : i + 1], predictor.rollout(slots[i : i + 1], actions[i : i + 1]))
 
 
-@pytest.mark.parametrize("broadcast", [8, 32])
-def test_savi_shapes_and_masks_sum_to_one(broadcast):
-    savi = tiny_savi(broadcast=broadcast)
+@pytest.mark.parametrize(
+    "sizes",
+    [
+        {"broadcast": 8},
+        {"broadcast": 32},
+        {"broadcast": 8, "encoder_downsample": 2, "decoder_resolution": 16},
+    ],
+)
+def test_savi_shapes_and_masks_sum_to_one(sizes):
+    savi = tiny_savi(**sizes)
     frames = torch.rand(2, 3, 3, 32, 32)
     slots = savi.encode_video(frames)
     assert slots.shape == (2, 3, SLOTS, DIM)
@@ -172,6 +179,24 @@ def test_post_ln_transition_normalises_what_it_passes_on_and_pre_ln_does_not():
 def test_broadcast_size_must_divide_the_image():
     with pytest.raises(ValueError, match="power of two"):
         tiny_savi(image_size=32, broadcast=12)
+
+
+@pytest.mark.parametrize(
+    ("sizes", "message"),
+    [
+        ({"encoder_downsample": 3}, "encoder downsample must be a power of two"),
+        ({"encoder_downsample": 8}, "needs at least 3 encoder layers"),
+        ({"decoder_resolution": 64}, "exceeds the image size"),
+    ],
+)
+def test_encoder_downsample_and_decoder_resolution_are_checked(sizes, message):
+    with pytest.raises(ValueError, match=message):
+        tiny_savi(**sizes)
+
+
+def test_encoder_downsample_gives_slot_attention_a_quarter_of_the_locations():
+    savi = tiny_savi(encoder_downsample=2)
+    assert savi.encoder(torch.rand(1, 3, 32, 32)).shape == (1, 16 * 16, DIM)
 
 
 def test_autoencoder_presents_one_holistic_slot():
