@@ -70,6 +70,11 @@ class SlotMPCConfig(GoalImageConfig):
     policy_frames: int = 4
     image_loss_weight: float = 1.0
     slot_loss_weight: float = 1.0
+    # Weak supervision, off in the paper: weight of an auxiliary SAVi loss that pulls each slot's mask
+    # toward the simulator object mask matched to it (per-pixel object ids under `segmentation_key`,
+    # recorded by `python -m dataset_builders ... --masks`). Planning still needs only camera frames.
+    savi_mask_loss_weight: float = 0.0
+    segmentation_key: str = "observation.segmentation"
 
     # --- Optimisation (Adam; the paper's per-stage settings).
     savi_lr: float = 1e-4
@@ -116,6 +121,8 @@ class SlotMPCConfig(GoalImageConfig):
             require_choice(name, value, choices)
         if min(self.gradient_iterations, self.mppi_iterations, self.gradient_horizon, self.mppi_horizon) < 1:
             raise ValueError("planner horizons and iteration counts must be at least 1.")
+        if self.savi_mask_loss_weight < 0:
+            raise ValueError(f"savi_mask_loss_weight must be >= 0, got {self.savi_mask_loss_weight}.")
         if self.mppi_elites > self.mppi_samples or self.mppi_policy_samples > self.mppi_samples:
             raise ValueError("mppi_elites and mppi_policy_samples must not exceed mppi_samples.")
 

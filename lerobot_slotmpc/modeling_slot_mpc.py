@@ -9,6 +9,7 @@ from torch import Tensor, nn
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .goal_image import observed_images, timed_first_action
 from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
+from .models.mask_supervision import matched_mask_nll
 from .planning import Planner, decode_predicted_latents
 
 # Appended to the model card LeRobot writes when a checkpoint is pushed to the Hub.
@@ -132,8 +133,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
         pad = batch.get(f"{self.config.image_key}_is_pad")
         valid = torch.ones(frames.shape[:2], dtype=torch.bool, device=frames.device) if pad is None else ~pad
         if stage == "savi":
-            loss = masked_mse(self.scene.decode(self.scene.encode_video(frames)).image, frames, valid)
-            return loss, {"reconstruction_loss": loss.item()}
+            return self._savi_loss(batch, frames, valid)
         if ACTION not in batch:
             raise KeyError(f"Stage '{stage}' trains on actions, but the batch has no '{ACTION}' key.")
         actions = batch[ACTION]
@@ -147,6 +147,24 @@ class SlotMPCPolicy(PreTrainedPolicy):
             return self._dynamics_loss(slots, actions, frames, valid)
         loss = masked_mse(self.prior(slots), actions, valid)
         return loss, {"action_loss": loss.item()}
+
+    def _savi_loss(self, batch, frames, valid) -> tuple[Tensor, dict[str, float]]:
+        """Reconstruction of the clip, plus the weakly supervised mask loss when it is switched on."""
+        decoded = self.scene.decode(self.scene.encode_video(frames))
+        loss = masked_mse(decoded.image, frames, valid)
+        info = {"reconstruction_loss": loss.item()}
+        weight, key = self.config.savi_mask_loss_weight, self.config.segmentation_key
+        if weight:
+            if key not in batch:
+                raise KeyError(
+                    f"savi_mask_loss_weight={weight} needs per-pixel object masks under '{key}', but the batch "
+                    "has none. Build the training dataset with `python -m dataset_builders ... --masks`, or "
+                    "set --policy.savi_mask_loss_weight=0."
+                )
+            mask_loss = matched_mask_nll(decoded.slot_masks, batch[key], valid)
+            loss = loss + weight * mask_loss
+            info["mask_loss"] = mask_loss.item()
+        return loss, info
 
     def _dynamics_loss(self, slots, actions, frames, valid) -> tuple[Tensor, dict[str, float]]:
         """Roll cOCVP out from the first frame's slots; compare predicted slots and their decoded frames."""

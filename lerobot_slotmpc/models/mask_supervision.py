@@ -1,0 +1,38 @@
+"""Weak supervision of SAVi's slot masks by simulator object masks (an optional auxiliary training loss).
+
+Each ground-truth object of a frame is matched to one slot (Hungarian, on the objects' mean negative log
+mask probability), and the loss is that matched negative log probability, averaged over matched objects.
+With more objects than slots the objects that fit worst stay unmatched and unsupervised. Only training
+uses it: a trained model still needs nothing but camera frames.
+"""
+
+import numpy as np
+import torch
+from scipy.optimize import linear_sum_assignment
+from torch import Tensor
+
+
+def matched_mask_nll(slot_masks: Tensor, object_ids: Tensor, valid: Tensor, eps: float = 1e-6) -> Tensor:
+    """Mean over frames and matched objects of -log(mask of the object's slot), averaged over its pixels.
+
+    Args:
+        slot_masks: (B, T, N, 1, H, W) slot masks summing to 1 over N.
+        object_ids: (B, T, H, W) integer object id per pixel (ids index a fixed list of objects).
+        valid: (B, T) bool, the frames that count.
+    """
+    masks = slot_masks.flatten(0, 1).flatten(-3)  # (F, N, H*W)
+    ids = object_ids.flatten(0, 1).flatten(-2).long()  # (F, H*W)
+    one_hot = torch.nn.functional.one_hot(ids).to(masks.dtype).transpose(1, 2)  # (F, K, H*W)
+    pixels = one_hot.sum(-1)  # (F, K)
+    mean_nll = -(one_hot @ masks.clamp(min=eps).log().transpose(1, 2)) / pixels.clamp(min=1)[..., None]
+    present = ((pixels > 0) & valid.flatten()[:, None]).cpu().numpy()
+    costs = mean_nll.detach().cpu().numpy()
+    frames, objects, slots = [], [], []
+    for frame, rows in enumerate(np.flatnonzero(row) for row in present):
+        matched, slot = linear_sum_assignment(costs[frame, rows])
+        frames += [frame] * len(slot)
+        objects += rows[matched].tolist()
+        slots += slot.tolist()
+    if not frames:
+        return mean_nll.sum() * 0
+    return mean_nll[frames, objects, slots].mean()
