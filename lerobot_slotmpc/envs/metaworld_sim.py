@@ -4,18 +4,30 @@ Camera: ``corner2`` moved to ``(0.75, 0.075, 0.7)``, the placement LeRobot's Met
 camera is mounted upside down, so frames are rotated by 180 degrees (both axes flipped, as LeRobot does), which
 makes them upright. Object placement comes from the task's own random reset space, drawn from the episode seed
 (``seeded_rand_vec``), so a seed always gives the same scene.
+
+Objects of the masks (root bodies of Meta-World's models): table = ``tablelink`` and its rim
+``RetainingWall``; robot arm = the Sawyer from its pedestal (``base``) to the wrist; gripper = ``right_hand`` (the
+gripper base and the fingers); button-press: button box = ``box``, button = ``button``; lever-pull: lever base =
+``lever`` (the housing), lever = ``lever_link1`` (the arm and its knob). The floor and walls (geoms of the
+world body), the sky and the lever's goal site are background.
 """
 
 import mujoco
 import numpy as np
 from metaworld import MT1
 
-from lerobot_slotmpc.envs.simulators import Simulator
+from lerobot_slotmpc.envs.simulators import GRIPPER, ROBOT_ARM, TABLE, Simulator
 
 _CAMERA_POS = (0.75, 0.075, 0.7)
 _DESCRIPTIONS = {
     "button-press-v3": "Press the button.",
     "lever-pull-v3": "Pull the lever up.",
+}
+# Object name -> root bodies, per task (after the table, robot arm and gripper every task has).
+_COMMON_OBJECTS = {TABLE: ("tablelink", "RetainingWall"), ROBOT_ARM: ("base",), GRIPPER: ("right_hand",)}
+_TASK_OBJECTS = {
+    "button-press-v3": {"button box": ("box",), "button": ("button",)},
+    "lever-pull-v3": {"lever base": ("lever",), "lever": ("lever_link1",)},
 }
 # Meta-World's current 18 observation values: hand xyz, gripper opening, object 1 pos+quat, object 2 pos+quat.
 _OBJECT_POS = slice(4, 7)
@@ -44,6 +56,10 @@ class MetaWorldSimulator(Simulator):
         env.model.cam_pos[env.model.camera(self.camera).id] = _CAMERA_POS
         super().__init__(task, env.model, env.data, image_size)
         self.observation = np.zeros(39)  # Meta-World's observation vector, read by the scripted experts
+
+    def _object_roots(self) -> dict[str, tuple[int, ...]]:
+        objects = _COMMON_OBJECTS | _TASK_OBJECTS[self.task]
+        return {name: tuple(self._model.body(body).id for body in bodies) for name, bodies in objects.items()}
 
     def _orient(self, image: np.ndarray) -> np.ndarray:
         return image[::-1, ::-1]

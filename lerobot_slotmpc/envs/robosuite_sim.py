@@ -11,6 +11,11 @@ Tasks:
   variant (ranges below, in the table frame: origin at the table centre, x away from the robot). After
   robosuite's reset the square peg is moved and the square nut re-placed, both from the episode seed.
 
+Objects of the masks: table = robosuite's ``table`` body; robot arm = the Panda from its mount
+(``robot0_base``) to the wrist; gripper = the gripper's root body and fingers; stack: cube A (red),
+cube B (green); square_d1: nut (the square nut), square peg (``peg1``), round peg (``peg2``). The floor and
+walls (geoms of the world body) are background.
+
 Seeding: robosuite draws placements and the robot's initial joint noise from NumPy's global generator, so
 `reset` seeds it (``np.random.seed(seed)``) before resetting.
 """
@@ -20,7 +25,7 @@ import numpy as np
 import robosuite
 from robosuite.controllers import load_composite_controller_config
 
-from lerobot_slotmpc.envs.simulators import Simulator
+from lerobot_slotmpc.envs.simulators import GRIPPER, ROBOT_ARM, TABLE, Simulator
 
 # Square D1 placement ranges (metres / radians, table frame).
 SQUARE_D1_NUT_X = (-0.2, 0.0)
@@ -84,6 +89,19 @@ class RobosuiteSimulator(Simulator):
             self._other_peg_xy = model.body_pos[env.peg2_body_id][:2] - self._table_top[:2]
             self._movable = ("nut",)
         super().__init__(task, model, env.sim.data._data, image_size)
+
+    def _object_roots(self) -> dict[str, tuple[int, ...]]:
+        robot = self._env.robots[0]
+        roots = {
+            TABLE: "table",
+            ROBOT_ARM: robot.robot_model.root_body,
+            GRIPPER: robot.gripper["right"].root_body,
+        }
+        objects = {name: (self._model.body(body).id,) for name, body in roots.items()}
+        objects |= {_OBJECT_NAMES[name]: (body,) for name, body in self._bodies.items()}
+        if self.task == "square_d1":
+            objects["round peg"] = (self._env.peg2_body_id,)
+        return objects
 
     def _make_scene_option(self) -> mujoco.MjvOption:
         option = mujoco.MjvOption()
@@ -167,4 +185,5 @@ class RobosuiteSimulator(Simulator):
         self._env.close()
 
 
+_OBJECT_NAMES = {"cubeA": "cube A", "cubeB": "cube B", "nut": "nut", "peg": "square peg"}
 _FINGER_BODIES = ("gripper0_right_leftfinger", "gripper0_right_rightfinger")

@@ -9,6 +9,11 @@ deltas, ``action_dim - 4`` rotation deltas (robosuite only) and a gripper comman
 Frames are ``uint8`` arrays of shape ``(image_size, image_size, 3)`` from one fixed camera per suite, rendered
 with MuJoCo's own offscreen renderer (shadows, multisampling and reflections off) and oriented *upright*:
 the world's up direction points to the top of the image. See each suite's class for its camera.
+
+`object_ids()` renders, from the same camera, size and orientation, which object each pixel shows: a
+``uint8`` map whose ids name `object_names` (0 is the background, then the table, the robot arm, the gripper
+and the task's objects). Each object is the subtree of bodies below its root bodies (`_object_roots`), less
+the subtrees of other objects' roots; geoms outside every object, and pixels showing no geom, are background.
 """
 
 import abc
@@ -21,6 +26,7 @@ TASKS: dict[str, tuple[str, ...]] = {
     "robosuite": ("stack", "square_d1"),
 }
 
+BACKGROUND, TABLE, ROBOT_ARM, GRIPPER = "background", "table", "robot arm", "gripper"
 # `mj_getState` components that restore a recorded episode start (positions, velocities, mocap, warm start).
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -53,6 +59,9 @@ class Simulator(abc.ABC):
         self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         self._scene_option = self._make_scene_option()
+        roots = self._object_roots()
+        self.object_names = (BACKGROUND, *roots)
+        self._geom_objects = _geom_objects(model, roots)
 
     @abc.abstractmethod
     def reset(self, seed: int) -> np.ndarray:
@@ -74,6 +83,10 @@ class Simulator(abc.ABC):
     def object_positions(self) -> np.ndarray:
         """(n_objects, 3) positions of the task objects the robot should interact with."""
 
+    @abc.abstractmethod
+    def _object_roots(self) -> dict[str, tuple[int, ...]]:
+        """Object name -> ids of the bodies whose subtrees form it: table, robot arm, gripper, task objects."""
+
     def _make_scene_option(self) -> mujoco.MjvOption:
         return mujoco.MjvOption()
 
@@ -84,6 +97,18 @@ class Simulator(abc.ABC):
     def render(self) -> np.ndarray:
         self._renderer.update_scene(self._data, camera=self.camera, scene_option=self._scene_option)
         return np.ascontiguousarray(self._orient(self._renderer.render()))
+
+    def object_ids(self) -> np.ndarray:
+        """Per-pixel object ids (S, S) uint8 of the current state, aligned with `render()`'s frame."""
+        self._renderer.update_scene(self._data, camera=self.camera, scene_option=self._scene_option)
+        self._renderer.enable_segmentation_rendering()
+        try:
+            segmentation = self._renderer.render()  # (S, S, 2): geom id and object type, -1 where none
+        finally:
+            self._renderer.disable_segmentation_rendering()
+        geom, kind = segmentation[..., 0], segmentation[..., 1]
+        ids = np.where(kind == mujoco.mjtObj.mjOBJ_GEOM, self._geom_objects[geom], 0)
+        return np.ascontiguousarray(self._orient(ids.astype(np.uint8)))
 
     def get_state(self) -> np.ndarray:
         """Flattened MuJoCo integration state (qpos, qvel, act, mocap, ...) of the current time step."""
@@ -100,6 +125,18 @@ class Simulator(abc.ABC):
 
     def close(self) -> None:
         self._renderer.close()
+
+
+def _geom_objects(model: mujoco.MjModel, roots: dict[str, tuple[int, ...]]) -> np.ndarray:
+    """Object id of every geom (0: background) from each object's root bodies; the nearest root up the tree wins."""
+    owner = {body: index for index, bodies in enumerate(roots.values(), start=1) for body in bodies}
+    objects = np.zeros(model.ngeom, dtype=np.uint8)
+    for geom in range(model.ngeom):
+        body = model.geom_bodyid[geom]
+        while body != 0 and body not in owner:
+            body = model.body_parentid[body]
+        objects[geom] = owner.get(body, 0)
+    return objects
 
 
 def make_simulator(suite: str, task: str, image_size: int = 64) -> Simulator:
