@@ -85,11 +85,7 @@ def evaluate(
     """Mean PSNR / SSIM (/ LPIPS) per prediction step and overall on the clips of `reader`'s episodes."""
     if horizon < 1:
         raise ValueError(f"horizon must be at least 1, got {horizon}")
-    if reader.image_size != policy.config.image_size:
-        raise ValueError(
-            f"{reader.root} has {reader.image_size}x{reader.image_size} frames; this checkpoint expects "
-            f"{policy.config.image_size}x{policy.config.image_size}"
-        )
+    reader.require_image_size(policy.config.image_size)
     splits = {episode["split"] for episode in episode_metadata(reader.root) or []}
     if "train" in splits:
         raise ValueError(f"{reader.root} is training data; measure prediction quality on a val or eval split")

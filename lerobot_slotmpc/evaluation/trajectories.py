@@ -37,7 +37,16 @@ class EpisodeReader:
     def length(self, episode: int) -> int:
         return self.dataset.meta.episodes[episode]["length"]
 
-    def _column(self, episode: int, key: str) -> Tensor:
+    def require_image_size(self, size: int) -> None:
+        """Raise a clear error unless the frames are `size` x `size` (the size a checkpoint expects)."""
+        if self.image_size != size:
+            raise ValueError(
+                f"{self.root} has {self.image_size}x{self.image_size} frames; this checkpoint expects "
+                f"{size}x{size}"
+            )
+
+    def column(self, episode: int, key: str) -> Tensor:
+        """The values of `key` over a whole episode, stacked (T, ...)."""
         bounds = self.dataset.meta.episodes[episode]
         rows = self.dataset.hf_dataset.select_columns(key)
         return torch.stack(rows[bounds["dataset_from_index"] : bounds["dataset_to_index"]][key])
@@ -48,10 +57,10 @@ class EpisodeReader:
         return self.dataset.hf_dataset.select_columns(key)[index][key]
 
     def frames(self, episode: int) -> Tensor:
-        return self._column(episode, self.image_key)
+        return self.column(episode, self.image_key)
 
     def actions(self, episode: int) -> Tensor:
-        return self._column(episode, ACTION)
+        return self.column(episode, ACTION)
 
 
 def episode_metadata(root: Path) -> list[dict] | None:

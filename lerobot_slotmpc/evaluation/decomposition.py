@@ -1,0 +1,221 @@
+"""How well a scene model's slots split frames into objects, measured against the simulator's object masks.
+
+    python -m lerobot_slotmpc.evaluation.decomposition --policy-path CKPT --dataset-root EVAL_ROOT [--episodes N]
+
+Each slot's mask is made hard by giving every pixel to the slot with the largest decoded mask (argmax over
+slots). Against the dataset's per-pixel object ids (recorded by ``python -m dataset_builders ... --masks``,
+the default for ``--split eval``):
+
+- FG-ARI: the adjusted Rand index of the slot assignment over foreground pixels only (SAVi's ``ari_nobg``),
+  per frame, averaged over frames; 1 is a perfect split, 0 is chance (e.g. one slot taking every pixel).
+  As in SAVi, a frame whose foreground is one object scores 1 if one slot holds it all.
+- mBO: per frame, the mean over the foreground objects in view of the best IoU any slot's hard mask has with
+  the object's mask, averaged over frames.
+- Per-object IoU: each object's best IoU (every object, background and table included), averaged over the
+  frames that show it.
+
+Background: the headline scores count only the ``background`` object (pixels of the simulator's static
+scenery: floor, walls, sky) as background, so the table is a foreground object like the robot and the task
+objects. ``*_table_as_background`` scores treat the table as background too.
+
+Both are measured twice: with every frame encoded afresh (``encode_frame(frame)``) and with slots tracked
+recursively through each whole episode (``encode_frame(frame, prev_slots)``), as ``select_action`` tracks
+them. The last printed line is the result as one JSON object.
+"""
+
+import argparse
+import json
+import math
+from collections.abc import Iterable
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F  # noqa: N812
+from torch import Tensor
+
+from dataset_builders.metadata import MASKS_KEY, load_mask_names
+
+from ..envs.simulators import BACKGROUND, TABLE
+from ..modeling_slot_mpc import SlotMPCPolicy
+from ..models.blocks import SceneModel
+from .trajectories import EpisodeReader
+
+_BATCH = 32  # frames encoded or decoded at once (the decoder works at full resolution per slot)
+
+
+def contingency(true_ids: Tensor, pred_masks: Tensor, num_ids: int) -> Tensor:
+    """Pixel counts (B, num_ids, K): how many pixels of true object i the hard slot masks give to slot k.
+
+    `true_ids` (B, H, W) holds object ids in [0, num_ids); `pred_masks` (B, K, H, W) holds per-slot masks.
+    """
+    if pred_masks.shape[-2:] != true_ids.shape[-2:]:
+        raise ValueError(
+            f"slot masks are {tuple(pred_masks.shape[-2:])}, object ids {tuple(true_ids.shape[-2:])}"
+        )
+    true = F.one_hot(true_ids.flatten(1).long(), num_ids).double()
+    pred = F.one_hot(pred_masks.flatten(2).argmax(1), pred_masks.shape[1]).double()
+    return true.transpose(1, 2) @ pred
+
+
+def ari(counts: Tensor) -> Tensor:
+    """Adjusted Rand index (B,) of contingency tables (B, I, K); NaN where fewer than two pixels are counted."""
+    pairs = lambda x: x * (x - 1)  # noqa: E731 (ordered pairs; the factor 1/2 cancels)
+    rows, cols, total = counts.sum(2), counts.sum(1), counts.sum((1, 2))
+    index = pairs(counts).sum((1, 2))
+    row_pairs, col_pairs = pairs(rows).sum(1), pairs(cols).sum(1)
+    expected = row_pairs * col_pairs / pairs(total)
+    score = (index - expected) / ((row_pairs + col_pairs) / 2 - expected)
+    one_cluster_each = ((rows > 0).sum(1) == 1) & ((cols > 0).sum(1) == 1)
+    score = torch.where(one_cluster_each, torch.ones_like(score), score)
+    return torch.where(total < 2, torch.full_like(score, math.nan), score)
+
+
+def best_iou(counts: Tensor) -> Tensor:
+    """Best IoU (B, I) of any slot's hard mask with each object, from contingency tables (B, I, K) over all
+    pixels; NaN for objects not in the frame."""
+    union = counts.sum(2, keepdim=True) + counts.sum(1, keepdim=True) - counts
+    best = (counts / union.clamp(min=1)).amax(2)
+    return torch.where(counts.sum(2) > 0, best, torch.full_like(best, math.nan))
+
+
+def _foreground(num_ids: int, background_ids: Iterable[int]) -> list[int]:
+    background = set(background_ids)
+    return [i for i in range(num_ids) if i not in background]
+
+
+def _num_ids(true_ids: Tensor, background_ids: Iterable[int]) -> int:
+    return max(int(true_ids.max()), *background_ids, 0) + 1
+
+
+def fg_ari(true_ids: Tensor, pred_masks: Tensor, background_ids: Iterable[int]) -> Tensor:
+    """FG-ARI (B,) of slot masks (B, K, H, W) against object ids (B, H, W), ignoring `background_ids` pixels;
+    NaN for frames with fewer than two foreground pixels."""
+    background_ids = tuple(background_ids)
+    num_ids = _num_ids(true_ids, background_ids)
+    counts = contingency(true_ids, pred_masks, num_ids)
+    return ari(counts[:, _foreground(num_ids, background_ids)])
+
+
+def mbo(true_ids: Tensor, pred_masks: Tensor, background_ids: Iterable[int]) -> Tensor:
+    """mBO (B,): per frame, the mean best IoU of the foreground objects in view; NaN if none is in view."""
+    background_ids = tuple(background_ids)
+    num_ids = _num_ids(true_ids, background_ids)
+    ious = best_iou(contingency(true_ids, pred_masks, num_ids))
+    return ious[:, _foreground(num_ids, background_ids)].nanmean(1)
+
+
+@torch.no_grad()
+def slot_masks(scene: SceneModel, frames: Tensor, tracked: bool) -> Tensor:
+    """Decoded slot masks (T, K, H, W) of an episode's frames (T, 3, H, W), tracked or encoded afresh."""
+    if tracked:
+        slots, prev = [], None
+        for frame in frames:
+            prev = scene.encode_frame(frame[None], prev)
+            slots.append(prev)
+        slots = torch.cat(slots)
+    else:
+        slots = torch.cat([scene.encode_frame(chunk) for chunk in frames.split(_BATCH)])
+    return torch.cat([scene.decode(chunk).masks[:, :, 0] for chunk in slots.split(_BATCH)])
+
+
+def _mean(values: Tensor) -> float | None:
+    """Mean over frames, skipping frames where a score is undefined (None if it is undefined everywhere)."""
+    mean = values.nanmean()
+    return None if mean.isnan() else float(mean)
+
+
+def decomposition_metrics(
+    policy_or_scene_model: SlotMPCPolicy | SceneModel, dataset_root: str | Path, episodes: int | None = None
+) -> dict:
+    """FG-ARI, mBO and per-object IoU of a policy's scene model (or a bare scene model) on the first
+    `episodes` episodes (default: all) of a dataset with object masks; definitions in the module docstring."""
+    scene = getattr(policy_or_scene_model, "scene", policy_or_scene_model)
+    if not isinstance(scene, SceneModel):
+        raise TypeError(f"{type(policy_or_scene_model).__name__} has no scene model to measure")
+    reader = EpisodeReader(dataset_root)
+    config = getattr(policy_or_scene_model, "config", None)
+    if config is not None:
+        reader.require_image_size(config.image_size)
+    names = mask_names(reader)
+    count = reader.num_episodes if episodes is None else episodes
+    if not 0 < count <= reader.num_episodes:
+        raise ValueError(f"episodes must be in [1, {reader.num_episodes}] for {reader.root}, got {episodes}")
+    device = next(scene.parameters()).device
+    tables: dict[str, list[Tensor]] = {"": [], "_tracked": []}
+    with torch.random.fork_rng():  # sampled slot initialisations draw the same slots on every run
+        torch.manual_seed(0)
+        for episode in range(count):
+            frames = reader.frames(episode).to(device)
+            true_ids = reader.column(episode, MASKS_KEY).to(device).reshape(len(frames), *frames.shape[-2:])
+            for suffix, tables_of in tables.items():
+                tables_of.append(
+                    contingency(true_ids, slot_masks(scene, frames, suffix == "_tracked"), len(names))
+                )
+    variants = {"": [names.index(BACKGROUND)]}
+    if TABLE in names:
+        variants["_table_as_background"] = [names.index(BACKGROUND), names.index(TABLE)]
+    result = {}
+    for suffix, parts in tables.items():
+        counts = torch.cat(parts)
+        ious = best_iou(counts)
+        for variant, background_ids in variants.items():
+            foreground = _foreground(len(names), background_ids)
+            result[f"fg_ari{suffix}{variant}"] = _mean(ari(counts[:, foreground]))
+            result[f"mbo{suffix}{variant}"] = _mean(ious[:, foreground].nanmean(1))
+        result[f"per_object_iou{suffix}"] = {
+            name: round(float(iou), 4)
+            for name, iou in zip(names, ious.nanmean(0), strict=True)
+            if not iou.isnan()
+        }
+    frames = sum(len(part) for part in tables[""])
+    return {**result, "frames": frames, "episodes": count, "background": [BACKGROUND]}
+
+
+def mask_names(reader: EpisodeReader) -> list[str]:
+    """Object names by id of a dataset's masks; a clear error for datasets built without them."""
+    if MASKS_KEY not in reader.dataset.features:
+        raise ValueError(
+            f"{reader.root} has no object masks ('{MASKS_KEY}'): rebuild it with `python -m dataset_builders "
+            "... --masks` (the default for --split eval)"
+        )
+    return load_mask_names(reader.root)
+
+
+def format_result(result: dict) -> str:
+    """A Markdown table of the scores, then the per-object best IoU."""
+    lines = ["| slots | FG-ARI | mBO |", "| --- | --- | --- |"]
+    for suffix, label in (("", "encoded afresh"), ("_tracked", "tracked through episodes")):
+        scores = (result[f"{name}{suffix}"] for name in ("fg_ari", "mbo"))
+        lines.append(f"| {label} | " + " | ".join("n/a" if v is None else f"{v:.3f}" for v in scores) + " |")
+    lines.append(
+        f"{result['frames']} frames of {result['episodes']} episodes; background: {result['background']}"
+    )
+    for suffix in ("", "_tracked"):
+        ious = ", ".join(f"{name} {iou:.3f}" for name, iou in result[f"per_object_iou{suffix}"].items())
+        lines.append(f"best IoU per object{suffix.replace('_', ' ')}: {ious}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--policy-path", required=True, help="a slot_mpc checkpoint (pretrained_model folder)"
+    )
+    parser.add_argument(
+        "--dataset-root", required=True, help="a LeRobotDataset with object masks (an eval split)"
+    )
+    parser.add_argument("--episodes", type=int, help="measure the first N episodes (default: all)")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--json", type=Path, help="also write the result to this JSON file")
+    args = parser.parse_args(argv)
+    policy = SlotMPCPolicy.from_pretrained(args.policy_path).to(args.device).eval()
+    policy.require_trained(("savi",), "Measuring decomposition")
+    result = decomposition_metrics(policy, args.dataset_root, args.episodes)
+    print(format_result(result))
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2))
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

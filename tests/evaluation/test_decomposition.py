@@ -1,0 +1,58 @@
+"""FG-ARI and mBO of slot masks against object masks: the metric's fixed points, and the CLI on a masked eval split."""
+
+import pytest
+import torch
+import torch.nn.functional as F  # noqa: N812
+
+from lerobot_slotmpc.evaluation.decomposition import decomposition_metrics, fg_ari, mbo
+from tests.policy.helpers import trained_policy, write_synthetic_dataset
+
+
+def scene_ids(batch: int = 3, size: int = 16, seed: int = 0) -> torch.Tensor:
+    """Object ids (B, S, S): background 0 and three rectangles (ids 1-3) at random places."""
+    generator = torch.Generator().manual_seed(seed)
+    ids = torch.zeros(batch, size, size, dtype=torch.uint8)
+    for frame in ids:
+        for object_id in (1, 2, 3):
+            y, x = torch.randint(0, size - 5, (2,), generator=generator)
+            frame[y : y + 5, x : x + 5] = object_id
+    return ids
+
+
+def masks_of(ids: torch.Tensor, num_slots: int) -> torch.Tensor:
+    """Soft slot masks (B, K, S, S) whose argmax gives slot i exactly the pixels of object i."""
+    return F.one_hot(ids.long(), num_slots).permute(0, 3, 1, 2).float() * 0.8 + 0.05
+
+
+def test_perfect_masks_score_one():
+    ids = scene_ids()
+    masks = masks_of(ids, 5)  # one slot more than objects: an unused slot changes nothing
+    torch.testing.assert_close(fg_ari(ids, masks, [0]), torch.ones(3, dtype=torch.float64))
+    torch.testing.assert_close(mbo(ids, masks, [0]), torch.ones(3, dtype=torch.float64))
+
+
+def test_a_permutation_of_the_slots_gives_the_same_scores():
+    ids = scene_ids()
+    generator = torch.Generator().manual_seed(1)
+    noisy = masks_of(ids, 4) + 3 * torch.rand(3, 4, 16, 16, generator=generator)  # an imperfect split
+    shuffled = noisy[:, torch.tensor([2, 0, 3, 1])]
+    assert fg_ari(ids, noisy, [0]).max() < 0.9 and mbo(ids, noisy, [0]).max() < 0.9
+    torch.testing.assert_close(fg_ari(ids, shuffled, [0]), fg_ari(ids, noisy, [0]))
+    torch.testing.assert_close(mbo(ids, shuffled, [0]), mbo(ids, noisy, [0]))
+
+
+def test_uniform_masks_score_chance_and_only_foreground_pixels_count():
+    ids = scene_ids()
+    uniform = torch.full((3, 4, 16, 16), 0.25)
+    torch.testing.assert_close(fg_ari(ids, uniform, [0]), torch.zeros(3, dtype=torch.float64))
+    # one slot per object, but the background split between two of them: FG-ARI ignores it, mBO does not
+    merged = masks_of(torch.where(ids == 0, torch.arange(ids.numel()).reshape(ids.shape) % 2 + 1, ids), 4)
+    torch.testing.assert_close(fg_ari(ids, merged, [0]), torch.ones(3, dtype=torch.float64))
+    assert (mbo(ids, merged, [0]) < 1).all()
+    assert (mbo(ids, merged, [0, 1, 2]) == 1).all()
+
+
+def test_a_dataset_without_masks_names_the_builder_flag(tmp_path):
+    root = write_synthetic_dataset(tmp_path / "data", episodes=1, length=3)
+    with pytest.raises(ValueError, match=r"has no object masks .*rebuild it with .*--masks"):
+        decomposition_metrics(trained_policy(), root)
