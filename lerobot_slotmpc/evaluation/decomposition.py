@@ -115,7 +115,7 @@ def slot_masks(scene: SceneModel, frames: Tensor, tracked: bool) -> Tensor:
         slots = torch.cat(slots)
     else:
         slots = torch.cat([scene.encode_frame(chunk) for chunk in frames.split(_BATCH)])
-    return torch.cat([scene.decode(chunk).masks[:, :, 0] for chunk in slots.split(_BATCH)])
+    return torch.cat([scene.decode(chunk).slot_masks[:, :, 0] for chunk in slots.split(_BATCH)])
 
 
 def _mean(values: Tensor) -> float | None:
