@@ -47,7 +47,10 @@ class SlotMPCConfig(GoalImageConfig):
     decoder_resolution: int | None = None  # decode at this size, then resize bilinearly; None: image_size
     transition_heads: int = 4
     transition_mlp_dim: int = 512
-    transition_norm: str = "pre"  # "pre": PlaySlot's pre-LN transition; "post": the original SAVi's post-LN
+    # "post": the original SAVi's post-LN transition; "pre": PlaySlot's pre-LN one, whose slots tracked past
+    # the training clip grew (norm 21 -> 81 over 48 frames, docs/short_cpu_runs), so planning over whole
+    # episodes read slots unlike any it was trained on. Every profile uses "post".
+    transition_norm: str = "post"
     autoencoder_latent_dim: int = 512
 
     # --- cOCVP dynamics.

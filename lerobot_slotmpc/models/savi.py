@@ -160,14 +160,14 @@ class SAVi(SceneModel):
         decoder_channels: int,
         decoder_broadcast_size: int,
         slot_mlp_dim: int,
-        encoder_downsample: int = 1,
-        decoder_resolution: int | None = None,
         transition_heads: int,
         transition_mlp_dim: int,
+        encoder_downsample: int = 1,
+        decoder_resolution: int | None = None,
         first_iterations: int = 3,
         iterations: int = 1,
         slot_init: str = "learned",
-        transition_norm: str = "pre",
+        transition_norm: str = "post",
     ):
         super().__init__()
         self.num_slots, self.slot_dim = num_slots, slot_dim

@@ -24,8 +24,6 @@ policy:
   policy_head_dim: 32
   policy_mlp_dim: 512
   savi_frames: 4
-  # Post-LN transition: slots tracked through 150-step episodes do not grow past the 4 training frames.
-  transition_norm: post
   savi_warmup_steps: 200
   mppi_horizon: 8  # the dynamics is trained on 8-step rollouts here
 batch_size: 16
