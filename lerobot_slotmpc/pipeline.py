@@ -26,6 +26,7 @@ from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import torch
+import yaml
 
 from .configuration_slot_mpc import STAGES
 from .envs import TASKS
@@ -98,6 +99,12 @@ class Job:
     def logs(self) -> Path:
         return self.out / "logs"
 
+    @property
+    def mask_supervised(self) -> bool:
+        """Whether the profile's SAVi trains with simulator object masks (then the random data records them)."""
+        policy = yaml.safe_load((self.configs / "savi.yaml").read_text())["policy"]
+        return policy.get("savi_mask_loss_weight", 0) > 0
+
 
 @dataclass(frozen=True)
 class Step:
@@ -135,6 +142,8 @@ def build_dataset(job: Job, kind: str, split: str, episodes: int) -> Step:
     command = [str(BIN / "python"), "-m", "dataset_builders", job.suite, "--task", job.task, "--kind", kind]
     command += ["--split", split, "--episodes", str(episodes), "--root", str(root)]
     command += ["--workers", str(min(os.cpu_count() or 1, 8))]
+    if kind == "random" and job.mask_supervised:
+        command.append("--masks")
     return run(f"build {kind} {split} data", command, root / "meta" / "info.json", job.logs)
 
 
@@ -255,18 +264,31 @@ def main(argv: list[str] | None = None) -> None:
         evaluation = evaluate(job, row, checkpoint)
         rows.append(manifest_row(row, data_steps, training, job.out / "eval" / row, evaluation))
 
-    figures = []
-    if "slot_mpc" in models:  # slot decompositions and predicted rollouts of the Slot-MPC checkpoint
-        checkpoint = str(models["slot_mpc"][0])
-        figures.append({"label": job.task, "checkpoint": checkpoint, "dataset_root": str(job.data / "eval")})
+    figures, decomposition = [], []
+    if "slot_mpc" in models:  # the Slot-MPC checkpoint's slot decomposition, scores and predicted rollouts
+        checkpoint, training = models["slot_mpc"]
+        entry = {"label": job.task, "checkpoint": str(checkpoint), "dataset_root": str(job.data / "eval")}
+        figures.append(entry)
+        lever = "simulator object masks (savi_mask_loss_weight)" if job.mask_supervised else "unsupervised"
+        savi_minutes = training[0].seconds / 60
+        decomposition.append(
+            entry | {"lever": lever, "training": f"SAVi {savi_minutes:.0f} min, {hardware()}"}
+        )
     manifest = job.out / "manifest.json"
-    manifest.write_text(json.dumps({"rows": rows, "figures": figures}, indent=2))
+    manifest.write_text(
+        json.dumps({"rows": rows, "figures": figures, "decomposition": decomposition}, indent=2)
+    )
     results_doc = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.results_doc", str(manifest)]
     run("results page", [*results_doc, "--out", str(job.out / "docs")], None, job.logs)  # rows may change
     page = job.out / "docs" / "results.md"
     print(f"\nSlot-MPC on {job.task}, {time.perf_counter() - start:.0f} s in all; page: {page}\n")
     report = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.report"]
     subprocess.run([*report, *(f"{row}={job.out / 'eval' / row}" for row in selected)], check=True, cwd=REPO)
+    for entry in decomposition:
+        print(f"\nSlot decomposition of {entry['checkpoint']} on the evaluation episodes:", flush=True)
+        scores = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.decomposition"]
+        scores += [f"--policy-path={entry['checkpoint']}", f"--dataset-root={entry['dataset_root']}"]
+        subprocess.run(scores, check=True, cwd=REPO)
 
 
 if __name__ == "__main__":

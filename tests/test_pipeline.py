@@ -35,6 +35,8 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     page = (tmp_path / "docs" / "results.md").read_text()
     assert "slot-mpc (gradient)" in page and "policy prior alone" in page
     assert (tmp_path / "docs" / "slots_button-press-v3.png").is_file()
+    assert "## Slot decomposition" in page and "| button-press-v3 | unsupervised |" in page
+    assert json.loads(first.stdout.strip().splitlines()[-1]).keys() >= {"fg_ari_tracked", "mbo_tracked"}
 
     again = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0

@@ -18,9 +18,16 @@ The manifest is a JSON object; relative paths in it are resolved against the man
     - ``dataset_root``: a local LeRobotDataset with the checkpoint's image feature and ``action``;
     - ``episode`` (default 0), ``frames`` (default 6: frames of the slot decomposition, evenly spaced over
       the episode), ``horizon`` (default 6: steps of the predicted rollout from the episode's first frame).
+- ``decomposition``: a list of objects, one per SAVi checkpoint, each a row of the decomposition table
+  (`evaluation.decomposition` and `evaluation.tracking` on a dataset with object masks):
+    - ``label``: the row's name; ``lever``: what the checkpoint's training changed (say so where it uses
+      simulator masks or cues);
+    - ``checkpoint``: a slot_mpc ``pretrained_model`` folder with trained SAVi;
+    - ``dataset_root``: a local LeRobotDataset with object masks (an eval split by default);
+    - ``training``: free text, e.g. ``"800 steps, 31 min, 2-core Xeon"``; ``episodes`` (optional): how many.
 - ``notes`` (optional): markdown paragraphs shown under the success table, e.g. what limited the runs.
 
-At least one row or figure is required. Writes OUT/results.md, OUT/success.png (the table as a bar plot,
+At least one row, figure or decomposition entry is required. Writes OUT/results.md, OUT/success.png (the table as a bar plot,
 when there are rows) and each figure's PNGs. The markdown holds no timestamps and only the paths written
 in the manifest, so the same inputs give the same file.
 """
@@ -37,14 +44,17 @@ import torch
 from torch import Tensor
 
 from ..modeling_slot_mpc import SlotMPCPolicy
+from .decomposition import decomposition_metrics
 from .figures import rollout_comparison, save_png, slot_decomposition, success_bar_plot
 from .prediction import predict_clip, psnr, ssim
 from .report import format_table, rows
+from .tracking import tracking_drift
 from .trajectories import EpisodeReader, episode_metadata
 
 ROW_KEYS = ("label", "eval_dir", "train_commands", "hardware", "training_time")
 FIGURE_KEYS = ("label", "checkpoint", "dataset_root")
 FIGURE_DEFAULTS = {"episode": 0, "frames": 6, "horizon": 6}
+DECOMPOSITION_KEYS = ("label", "lever", "checkpoint", "dataset_root", "training")
 SUCCESS_PLOT = "success.png"
 
 
@@ -64,16 +74,27 @@ def load_manifest(path: Path) -> dict:
     manifest = json.loads(path.read_text())
     runs = manifest.get("rows", [])
     figures = [FIGURE_DEFAULTS | entry for entry in manifest.get("figures", [])]
-    if not runs and not figures:
-        raise ValueError(f"{path}: list at least one lerobot-eval run in 'rows' or one entry in 'figures'")
+    decomposition = manifest.get("decomposition", [])
+    if not runs and not figures and not decomposition:
+        raise ValueError(
+            f"{path}: list at least one lerobot-eval run in 'rows', one entry in 'figures' or one in "
+            "'decomposition'"
+        )
     for row in runs:
         require_keys(row, ROW_KEYS, f"{path}: row")
     for entry in figures:
         require_keys(entry, FIGURE_KEYS, f"{path}: figure")
+    for entry in decomposition:
+        require_keys(entry, DECOMPOSITION_KEYS, f"{path}: decomposition entry")
     stems = [file_stem(entry["label"]) for entry in figures]
     if len(set(stems)) != len(stems):
         raise ValueError(f"{path}: figure labels must give distinct file names, got {stems}")
-    return {"rows": runs, "figures": figures, "notes": manifest.get("notes", [])}
+    return {
+        "rows": runs,
+        "figures": figures,
+        "decomposition": decomposition,
+        "notes": manifest.get("notes", []),
+    }
 
 
 def shell_block(commands: list[str]) -> str:
@@ -177,6 +198,47 @@ def draw_figure(entry: dict, base: Path, out: Path) -> str:
     )
 
 
+def score(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.3f}"
+
+
+def decomposition_row(entry: dict, base: Path) -> str:
+    """One table row: FG-ARI and mBO afresh and tracked, and the tracked slots' drift over the episodes."""
+    policy = SlotMPCPolicy.from_pretrained(base / entry["checkpoint"]).to("cpu").eval()
+    policy.require_trained(("savi",), "Measuring slot decomposition")
+    root, episodes = base / entry["dataset_root"], entry.get("episodes")
+    scores = decomposition_metrics(policy, root, episodes)
+    drift = tracking_drift(policy, root, episodes)
+    cells = [
+        entry["label"],
+        entry["lever"],
+        entry["training"],
+        *(score(scores[key]) for key in ("fg_ari", "mbo", "fg_ari_tracked", "mbo_tracked")),
+        f"{drift['slot_norm_tracked'][0]:.1f} / {drift['slot_norm_tracked'][-1]:.1f}",
+        f"{drift['error_tracked'][-1]:.4f} / {drift['error_afresh'][-1]:.4f}",
+        str(scores["frames"]),
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
+def decomposition_section(entries: list[dict], base: Path) -> list[str]:
+    header = (
+        "| checkpoint | lever | training | FG-ARI | mBO | FG-ARI tracked | mBO tracked | "
+        "slot norm tracked, first / last step | error tracked / afresh, last step | frames |"
+    )
+    table = [header, "| --- " * (header.count("|") - 1) + "|"]
+    return [
+        "## Slot decomposition",
+        "\n".join(table + [decomposition_row(entry, base) for entry in entries]),
+        "FG-ARI and mBO of the hard slot masks against the simulator's object masks "
+        "(`python -m lerobot_slotmpc.evaluation.decomposition`; background is the static scenery, the table "
+        "counts as an object), for every frame encoded afresh and for slots tracked through whole episodes "
+        "as `select_action` tracks them. Drift (`python -m lerobot_slotmpc.evaluation.tracking`): the mean "
+        "slot norm at the first and last step of the episodes, and the reconstruction error (mean squared, "
+        "pixels in [0, 1]) at the last step, tracked against encoded afresh.",
+    ]
+
+
 def write_document(manifest_path: Path, out: Path, command: str) -> Path:
     """Write OUT/results.md and its PNGs from the manifest; returns the markdown's path."""
     manifest = load_manifest(manifest_path)
@@ -200,6 +262,8 @@ def write_document(manifest_path: Path, out: Path, command: str) -> Path:
     sections += ["## Notes", *manifest["notes"]] if manifest["notes"] else []
     if manifest["rows"]:
         sections += ["## How each run was produced", *(run_section(run) for run in manifest["rows"])]
+    if manifest["decomposition"]:
+        sections += decomposition_section(manifest["decomposition"], base)
     if manifest["figures"]:
         sections.append("## Slot decompositions and predicted rollouts")
         sections += [figure_section(entry, base, out) for entry in manifest["figures"]]

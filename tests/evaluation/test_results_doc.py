@@ -11,6 +11,7 @@ from PIL import Image
 from lerobot_slotmpc.evaluation.figures import PALETTE, slot_decomposition, success_bar_plot
 from lerobot_slotmpc.evaluation.report import rows
 from lerobot_slotmpc.evaluation.results_doc import load_manifest, main
+from lerobot_slotmpc.evaluation.trajectories import EpisodeReader
 from lerobot_slotmpc.models.blocks import SceneDecoding
 from tests.evaluation.test_report import write_eval_dir
 from tests.policy.helpers import trained_policy, write_synthetic_dataset
@@ -86,8 +87,26 @@ def test_incomplete_manifests_are_refused(tmp_path):
     with pytest.raises(ValueError, match="row 'x' lacks train_commands, hardware, training_time"):
         load_manifest(path)
     path.write_text(json.dumps({"rows": [], "figures": []}))
-    with pytest.raises(ValueError, match="at least one lerobot-eval run in 'rows' or one entry in 'figures'"):
+    with pytest.raises(ValueError, match="at least one lerobot-eval run in 'rows', one entry in 'figures'"):
         load_manifest(path)
+    path.write_text(json.dumps({"decomposition": [{"label": "savi", "checkpoint": "ckpt"}]}))
+    with pytest.raises(ValueError, match="entry 'savi' lacks lever, dataset_root, training"):
+        load_manifest(path)
+
+
+def test_decomposition_entries_give_a_table_of_scores_and_drift(tiny_checkpoint, metaworld_eval, tmp_path):
+    entry = {"label": "tiny savi", "lever": "none (unsupervised)", "training": "0 steps"}
+    entry |= {"checkpoint": str(tiny_checkpoint(4)), "dataset_root": str(metaworld_eval), "episodes": 1}
+    path = tmp_path / "manifest.json"
+    path.write_text(json.dumps({"decomposition": [entry]}))
+    main([str(path), "--out", str(tmp_path / "docs")])
+    text = (tmp_path / "docs" / "results.md").read_text()
+    assert "## Slot decomposition\n\n| checkpoint | lever | training | FG-ARI | mBO |" in text
+    row = next(line for line in text.splitlines() if line.startswith("| tiny savi |"))
+    cells = [cell.strip() for cell in row.strip("|").split("|")]
+    assert cells[1:3] == ["none (unsupervised)", "0 steps"]
+    assert all(0 <= float(cell) <= 1 for cell in cells[3:7])
+    assert int(cells[-1]) == EpisodeReader(metaworld_eval).length(0)
 
 
 def test_a_manifest_of_figures_alone_gives_a_page_of_pictures(manifest, tmp_path):
