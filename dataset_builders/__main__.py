@@ -51,6 +51,12 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--push-to-hub", metavar="REPO_ID", help="upload the finished dataset to this Hub repo"
     )
+    parser.add_argument(
+        "--masks",
+        action=argparse.BooleanOptionalAction,
+        help="record per-pixel object-id masks (observation.segmentation) of every frame "
+        "(default: on for --split eval, off otherwise)",
+    )
     parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset at --root")
     return parser
 

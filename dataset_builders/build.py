@@ -77,6 +77,7 @@ def _write_episodes(config: BuildConfig, writer: DatasetWriter, cache_dir: Path)
             config.kind,
             config.seed_of(i),
             config.length,
+            config.records_masks,
             cache_dir,
         )
         for i in range(config.max_attempts)

@@ -4,6 +4,9 @@ Every split owns a disjoint range of `SPLIT_SIZE` simulator seeds starting at `S
 attempt ``i`` of a build uses seed ``SPLIT_OFFSETS[split] + seed + i``. Random and expert builds of the same
 split share a range (the same scenes), while evaluation scenes (split ``eval``) never occur in ``train`` or
 ``val`` data.
+
+Object masks (`masks`, per frame the id of the object each pixel shows) are recorded by default for the
+``eval`` split only, where the decomposition metric reads them; ``masks=True`` records them for any split.
 """
 
 from dataclasses import dataclass
@@ -49,6 +52,7 @@ class BuildConfig:
     episode_length: int | None = None  # random episodes only; None: RANDOM_EPISODE_LENGTH[suite]
     push_to_hub: str | None = None
     overwrite: bool = False
+    masks: bool | None = None  # None: record object masks for the eval split only
 
     def __post_init__(self):
         if self.suite not in TASKS:
@@ -76,6 +80,10 @@ class BuildConfig:
                 f"seed + attempts must stay within [0, {SPLIT_SIZE}) to keep the splits disjoint"
             )
         object.__setattr__(self, "root", Path(self.root))
+
+    @property
+    def records_masks(self) -> bool:
+        return self.split == "eval" if self.masks is None else self.masks
 
     @property
     def num_episodes(self) -> int:
@@ -111,4 +119,5 @@ class BuildConfig:
             "seed": self.seed,
             "image_size": self.image_size,
             "length": self.length,
+            "masks": self.records_masks,
         }

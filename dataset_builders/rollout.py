@@ -5,6 +5,7 @@ outcome of that action (LeRobot's ``next.*`` convention). Random episodes have a
 episodes end once the task has stayed solved for `POST_SUCCESS_STEPS` steps, or earlier at the last solved
 step when it stops being solved; the last two steps are always solved ones, so the last frame shows the
 finished task (it serves as the goal image). Expert episodes fail at the simulator's `max_episode_steps`.
+With masks, ``object_ids[t]`` is `Simulator.object_ids()` of frame ``t``: the same camera, size and orientation.
 """
 
 import json
@@ -30,6 +31,9 @@ class Episode:
     object_moved: bool
     start_state: np.ndarray  # `Simulator.get_state()` right after reset
     frames: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0, 3), np.uint8))
+    object_ids: np.ndarray = field(
+        default_factory=lambda: np.zeros((0, 0, 0), np.uint8)
+    )  # (T, S, S) or empty
     states: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), np.float32))
     actions: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), np.float32))
     rewards: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
@@ -44,32 +48,36 @@ class Episode:
         return Episode(self.seed, self.success, self.object_moved, self.start_state, info=self.info)
 
 
-def rollout_episode(sim: Simulator, kind: str, seed: int, length: int | None) -> Episode:
-    """Runs one random (`length` steps) or expert episode from `seed`."""
+def rollout_episode(sim: Simulator, kind: str, seed: int, length: int | None, masks: bool = False) -> Episode:
+    """Runs one random (`length` steps) or expert episode from `seed`, recording object masks if `masks`."""
     if length is not None and length > sim.max_episode_steps:
         raise ValueError(
             f"episode length {length} exceeds {sim.suite}'s limit of {sim.max_episode_steps} steps"
         )
+    object_ids = sim.object_ids if masks else lambda: None
     frame = sim.reset(seed)
+    ids = object_ids()
     start_state = sim.get_state()
     start_objects = sim.object_positions()
     policy = make_explorer(sim, np.random.default_rng(seed)) if kind == "random" else make_expert(sim)
     steps = length or sim.max_episode_steps
-    frames, states, actions, rewards, successes = [], [], [], [], []
+    frames, masks_of_frames, states, actions, rewards, successes = [], [], [], [], [], []
     moved, solved_steps = 0.0, 0
     for _ in range(steps):
         action = policy()
         state = sim.system_state()
         next_frame, reward, success, _ = sim.step(action)
+        next_ids = object_ids()
         moved = max(moved, float(np.linalg.norm(sim.object_positions() - start_objects, axis=1).max()))
         if kind == "expert" and solved_steps >= _SOLVED_FRAME and not success:
             break  # solved, then lost again (Meta-World's lever swings through its goal): end while solved
         frames.append(frame)
+        masks_of_frames.append(ids)
         states.append(state)
         actions.append(action)
         rewards.append(reward)
         successes.append(success)
-        frame = next_frame
+        frame, ids = next_frame, next_ids
         solved_steps = solved_steps + 1 if success else 0
         if kind == "expert" and solved_steps > POST_SUCCESS_STEPS[sim.suite]:
             break
@@ -80,6 +88,7 @@ def rollout_episode(sim: Simulator, kind: str, seed: int, length: int | None) ->
         object_moved=moved > MOVED_THRESHOLD,
         start_state=start_state,
         frames=np.stack(frames),
+        **({"object_ids": np.stack(masks_of_frames)} if masks else {}),
         states=np.stack(states),
         actions=np.stack(actions).astype(np.float32),
         rewards=np.asarray(rewards, np.float32),
@@ -95,6 +104,7 @@ def simulator_info(sim: Simulator) -> dict:
         "camera": sim.camera,
         "action_dim": sim.action_dim,
         "max_episode_steps": sim.max_episode_steps,
+        "object_names": list(sim.object_names),
     }
 
 
@@ -129,7 +139,7 @@ _SIMULATORS: dict[tuple, Simulator] = {}  # one simulator per worker process and
 
 
 def load_or_rollout(
-    suite: str, task: str, image_size: int, kind: str, seed: int, length: int | None, cache_dir
+    suite: str, task: str, image_size: int, kind: str, seed: int, length: int | None, masks: bool, cache_dir
 ):
     """Worker job: the cached episode of `seed`, or a fresh rollout (cached before it is returned)."""
     cache = EpisodeCache(cache_dir)
@@ -138,7 +148,7 @@ def load_or_rollout(
         key = (suite, task, image_size)
         if key not in _SIMULATORS:
             _SIMULATORS[key] = make_simulator(suite, task, image_size)
-        episode = rollout_episode(_SIMULATORS[key], kind, seed, length)
+        episode = rollout_episode(_SIMULATORS[key], kind, seed, length, masks)
         if kind == "expert" and not episode.success:
             episode = episode.without_frames()
         cache.put(episode)

@@ -61,7 +61,7 @@ class Simulator(abc.ABC):
         self._scene_option = self._make_scene_option()
         roots = self._object_roots()
         self.object_names = (BACKGROUND, *roots)
-        self._geom_objects = _geom_objects(model, roots)
+        self.geom_objects = _geom_objects(model, roots)  # object id (index into object_names) of each geom
 
     @abc.abstractmethod
     def reset(self, seed: int) -> np.ndarray:
@@ -82,6 +82,16 @@ class Simulator(abc.ABC):
     @abc.abstractmethod
     def object_positions(self) -> np.ndarray:
         """(n_objects, 3) positions of the task objects the robot should interact with."""
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The MuJoCo model being simulated (changing it changes the simulation)."""
+        return self._model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The MuJoCo data of the current state."""
+        return self._data
 
     @abc.abstractmethod
     def _object_roots(self) -> dict[str, tuple[int, ...]]:
@@ -107,7 +117,7 @@ class Simulator(abc.ABC):
         finally:
             self._renderer.disable_segmentation_rendering()
         geom, kind = segmentation[..., 0], segmentation[..., 1]
-        ids = np.where(kind == mujoco.mjtObj.mjOBJ_GEOM, self._geom_objects[geom], 0)
+        ids = np.where(kind == mujoco.mjtObj.mjOBJ_GEOM, self.geom_objects[geom], 0)
         return np.ascontiguousarray(self._orient(ids.astype(np.uint8)))
 
     def get_state(self) -> np.ndarray:
