@@ -115,7 +115,7 @@ def slot_masks(scene: SceneModel, frames: Tensor, tracked: bool) -> Tensor:
         slots = torch.cat(slots)
     else:
         slots = torch.cat([scene.encode_frame(chunk) for chunk in frames.split(_BATCH)])
-    return torch.cat([scene.decode(chunk).masks[:, :, 0] for chunk in slots.split(_BATCH)])
+    return torch.cat([scene.decode(chunk).slot_masks[:, :, 0] for chunk in slots.split(_BATCH)])
 
 
 def _mean(values: Tensor) -> float | None:
@@ -182,13 +182,17 @@ def mask_names(reader: EpisodeReader) -> list[str]:
 
 
 def format_result(result: dict) -> str:
-    """A Markdown table of the scores, then the per-object best IoU."""
-    lines = ["| slots | FG-ARI | mBO |", "| --- | --- | --- |"]
+    """A Markdown table of the scores (headline, then with the table as background), then the per-object IoU."""
+    variants = ("", "_table_as_background") if "fg_ari_table_as_background" in result else ("",)
+    header = ["FG-ARI", "mBO"] + (
+        ["FG-ARI, table as background", "mBO, table as background"] * (len(variants) > 1)
+    )
+    lines = ["| slots | " + " | ".join(header) + " |", "| --- " * (len(header) + 1) + "|"]
     for suffix, label in (("", "encoded afresh"), ("_tracked", "tracked through episodes")):
-        scores = (result[f"{name}{suffix}"] for name in ("fg_ari", "mbo"))
+        scores = [result[f"{name}{suffix}{variant}"] for variant in variants for name in ("fg_ari", "mbo")]
         lines.append(f"| {label} | " + " | ".join("n/a" if v is None else f"{v:.3f}" for v in scores) + " |")
     lines.append(
-        f"{result['frames']} frames of {result['episodes']} episodes; background: {result['background']}"
+        f"{result['frames']} frames, {result['episodes']} episode(s); background: {result['background']}"
     )
     for suffix in ("", "_tracked"):
         ious = ", ".join(f"{name} {iou:.3f}" for name, iou in result[f"per_object_iou{suffix}"].items())

@@ -1,10 +1,13 @@
 """FG-ARI and mBO of slot masks against object masks: the metric's fixed points, and the CLI on a masked eval split."""
 
+import json
+
 import pytest
 import torch
 import torch.nn.functional as F  # noqa: N812
 
-from lerobot_slotmpc.evaluation.decomposition import decomposition_metrics, fg_ari, mbo
+from lerobot_slotmpc.evaluation.decomposition import decomposition_metrics, fg_ari, main, mbo
+from lerobot_slotmpc.evaluation.trajectories import EpisodeReader
 from tests.policy.helpers import trained_policy, write_synthetic_dataset
 
 
@@ -56,3 +59,14 @@ def test_a_dataset_without_masks_names_the_builder_flag(tmp_path):
     root = write_synthetic_dataset(tmp_path / "data", episodes=1, length=3)
     with pytest.raises(ValueError, match=r"has no object masks .*rebuild it with .*--masks"):
         decomposition_metrics(trained_policy(), root)
+
+
+def test_cli_measures_a_checkpoint_on_a_masked_eval_split(metaworld_eval, tiny_checkpoint, capsys):
+    main(["--policy-path", str(tiny_checkpoint(4)), "--dataset-root", str(metaworld_eval), "--episodes", "1"])
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    result = json.loads(last)
+    assert {"fg_ari", "mbo", "fg_ari_tracked", "mbo_tracked", "per_object_iou", "frames"} <= set(result)
+    assert result["frames"] == EpisodeReader(metaworld_eval).length(0)
+    for key in ("fg_ari", "fg_ari_tracked"):
+        assert -1 <= result[key] <= 1
+    assert {"robot arm", "button", "table"} <= set(result["per_object_iou"])
