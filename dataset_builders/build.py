@@ -9,25 +9,33 @@ While building, a sibling of the target directory, ``<root>.partial/``, holds:
 Workers roll out seeds in parallel; the main process consumes them in seed order, so the output does not
 depend on the number of workers. The dataset reaches ``root`` only after ``finalize()`` succeeded; then the
 partial directory is deleted. An interrupted build leaves ``root`` untouched and a rerun of the same command
-resumes from the cached episodes.
+resumes from the cached episodes; a cached episode that cannot be read back is removed and rolled out again.
+
+The builder deletes only what it wrote: ``<root>.partial/`` is its own when it holds ``build.json``, and
+``<root>.old/`` (where a dataset replaced by ``--overwrite`` waits until the new one is in place) when it holds
+``replacing.json``; an empty folder counts as its own too. Any other folder at those paths stops the build
+before it starts, and ``--overwrite`` replaces only a LeRobotDataset or an empty folder at ``root``.
 """
 
 import json
 import multiprocessing
 import shutil
 import sys
+import zipfile
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+from lerobot.datasets.utils import INFO_PATH
 from tqdm import tqdm
 
 from dataset_builders import rollout
 from dataset_builders.config import BuildConfig
 from dataset_builders.writer import DatasetWriter
 
-_KEY_FILE = "build.json"
+_KEY_FILE = "build.json"  # in <root>.partial: the rollout settings of the cached episodes; marks it as ours
+_OLD_MARKER = "replacing.json"  # in <root>.old: marks it as ours; the replaced dataset is its dataset/
 # tqdm's default bar, but always in episodes per second (tqdm switches to seconds per episode below 1 ep/s).
 _BAR = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}, {rate_noinv_fmt}{postfix}]"
 
@@ -35,10 +43,10 @@ _BAR = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}, {rate_noinv_fm
 def build(config: BuildConfig) -> dict:
     """Builds the dataset described by `config` at `config.root` and returns the build summary."""
     root = config.root
-    if root.exists() and not config.overwrite:
-        raise FileExistsError(f"{root} already exists; pass --overwrite to replace it")
-    partial = root.with_name(root.name + ".partial")
+    partial, old = _sibling(root, "partial"), _sibling(root, "old")
+    _check_surroundings(config)
     _prepare_partial(partial, config)
+    _drop_damaged_episodes(partial / "episodes")
     staging = partial / "dataset"
     shutil.rmtree(staging, ignore_errors=True)
     writer = DatasetWriter(config, staging)
@@ -59,7 +67,8 @@ def build(config: BuildConfig) -> dict:
     writer.finalize(summary)
     if LeRobotDatasetMetadata(config.repo_id, root=staging).total_episodes != kept:
         raise RuntimeError(f"the finalized dataset in {staging} does not hold {kept} episodes")
-    _move_into_place(staging, root)
+    _check_surroundings(config)  # again: hours may have passed since the first check
+    _move_into_place(staging, root, old)
     shutil.rmtree(partial)
     if config.push_to_hub:
         LeRobotDataset(config.repo_id, root=root).push_to_hub()
@@ -100,6 +109,50 @@ def _write_episodes(config: BuildConfig, writer: DatasetWriter, cache_dir: Path)
     return attempts, moved, episode.info
 
 
+def _sibling(root: Path, suffix: str) -> Path:
+    return root.with_name(f"{root.name}.{suffix}")
+
+
+def _check_surroundings(config: BuildConfig) -> None:
+    """Refuses to start (or finish) a build that would delete or take over a folder the builder did not write."""
+    root = config.root
+    if root.exists():
+        if not config.overwrite:
+            raise FileExistsError(f"{root} already exists; pass --overwrite to replace it")
+        if not (root.is_dir() and (_is_empty(root) or (root / INFO_PATH).is_file())):
+            raise FileExistsError(
+                f"{root} is neither a LeRobotDataset (no {INFO_PATH}) nor an empty folder, and --overwrite "
+                "replaces only those; move it away or choose another --root"
+            )
+    for folder, marker in ((_sibling(root, "partial"), _KEY_FILE), (_sibling(root, "old"), _OLD_MARKER)):
+        if folder.exists() and not (folder.is_dir() and (_is_empty(folder) or (folder / marker).is_file())):
+            raise FileExistsError(
+                f"{folder} was not made by this builder (it has no {marker}) and is left untouched; move it "
+                "away or choose another --root"
+            )
+
+
+def _is_empty(folder: Path) -> bool:
+    return next(folder.iterdir(), None) is None
+
+
+def _drop_damaged_episodes(cache_dir: Path) -> None:
+    """Removes cached episodes that cannot be read back (truncated or corrupted files), so they are rolled out
+    again instead of failing every rerun."""
+    for path in sorted(cache_dir.glob("seed_*.npz")):
+        try:
+            with zipfile.ZipFile(path) as archive:
+                damaged_member = archive.testzip()  # reads every member and checks its CRC
+            reason = None if damaged_member is None else f"bad CRC in {damaged_member}"
+        except (OSError, EOFError, zipfile.BadZipFile) as error:
+            reason = f"{type(error).__name__}: {error}"
+        if reason is not None:
+            path.unlink()
+            print(
+                f"cached episode {path} is damaged ({reason}); removed, rolling it out again", file=sys.stderr
+            )
+
+
 def _prepare_partial(partial: Path, config: BuildConfig) -> None:
     """Creates the staging directory, or reuses it when it belongs to the same rollout settings."""
     key = config.rollout_key()
@@ -114,11 +167,13 @@ def _prepare_partial(partial: Path, config: BuildConfig) -> None:
     key_file.write_text(json.dumps(key))
 
 
-def _move_into_place(staging: Path, root: Path) -> None:
-    old = root.with_name(root.name + ".old")
-    shutil.rmtree(old, ignore_errors=True)
+def _move_into_place(staging: Path, root: Path, old: Path) -> None:
+    """Puts the finished dataset at `root`; a dataset already there waits in our marked `old` folder meanwhile."""
+    shutil.rmtree(old, ignore_errors=True)  # checked to be ours: a leftover of an interrupted replacement
     if root.exists():
-        root.rename(old)
+        old.mkdir()
+        (old / _OLD_MARKER).write_text(json.dumps({"replaced": str(root)}))
+        root.rename(old / "dataset")
     staging.rename(root)
     shutil.rmtree(old, ignore_errors=True)
 

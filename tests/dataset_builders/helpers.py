@@ -1,5 +1,9 @@
 """Tiny build settings shared by the dataset-builder tests."""
 
+import pytest
+
+from dataset_builders import rollout
+from dataset_builders.build import build
 from dataset_builders.config import BuildConfig
 
 # name -> (suite, task, kind, episodes, episode length for random data)
@@ -17,3 +21,25 @@ def tiny_config(root, name: str, **overrides) -> BuildConfig:
     suite, task, kind, episodes, length = TINY_BUILDS[name]
     settings = {"suite": suite, "task": task, "kind": kind, "root": root, "episodes": episodes, "workers": 1}
     return BuildConfig(**{**settings, "episode_length": length, **overrides})
+
+
+def interrupted_build(config: BuildConfig, monkeypatch) -> list[int]:
+    """Runs `build(config)` until its second rollout, which raises KeyboardInterrupt; from then on, rollouts run
+    normally. Returns the list into which every later rollout appends its seed."""
+    real_rollout = rollout.rollout_episode
+    seeds = []
+
+    def interrupt_the_second(*args, **kwargs):
+        seeds.append(args[2])
+        if len(seeds) == 2:
+            raise KeyboardInterrupt("simulated interruption")
+        return real_rollout(*args, **kwargs)
+
+    monkeypatch.setattr(rollout, "rollout_episode", interrupt_the_second)
+    with pytest.raises(KeyboardInterrupt):
+        build(config)
+    seeds.clear()
+    monkeypatch.setattr(
+        rollout, "rollout_episode", lambda *a, **k: seeds.append(a[2]) or real_rollout(*a, **k)
+    )
+    return seeds

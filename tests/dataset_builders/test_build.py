@@ -8,12 +8,12 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 import dataset_builders.__main__ as cli
-from dataset_builders import load_episode_metadata, rollout
+from dataset_builders import load_episode_metadata
 from dataset_builders.build import build
 from dataset_builders.config import SPLIT_OFFSETS
 from dataset_builders.metadata import BUILD_FILE
 from lerobot_slotmpc.envs import make_simulator
-from tests.dataset_builders.helpers import TINY_BUILDS, tiny_config
+from tests.dataset_builders.helpers import TINY_BUILDS, interrupted_build, tiny_config
 
 ACTION_DIMS = {"metaworld": 4, "robosuite": 7}
 FPS = {"metaworld": 80, "robosuite": 20}
@@ -113,29 +113,12 @@ def test_splits_use_disjoint_seed_ranges(tmp_path):
 def test_an_interrupted_build_resumes_into_a_valid_dataset(tiny_datasets, tmp_path, monkeypatch):
     reference, _ = tiny_datasets("metaworld_random")
     config = tiny_config(tmp_path / "resumed", "metaworld_random")
-    real_rollout = rollout.rollout_episode
-    calls = []
-
-    def crash_on_second(*args, **kwargs):
-        calls.append(args[2])
-        if len(calls) == 2:
-            raise KeyboardInterrupt("simulated interruption")
-        return real_rollout(*args, **kwargs)
-
-    monkeypatch.setattr(rollout, "rollout_episode", crash_on_second)
-    with pytest.raises(KeyboardInterrupt):
-        build(config)
+    seeds = interrupted_build(config, monkeypatch)
     assert not config.root.exists(), "an interrupted build must not leave anything at --root"
     assert len(list((tmp_path / "resumed.partial" / "episodes").glob("seed_*.npz"))) == 1
 
-    calls.clear()
-    monkeypatch.setattr(
-        rollout,
-        "rollout_episode",
-        lambda *args, **kwargs: calls.append(args[2]) or real_rollout(*args, **kwargs),
-    )
     build(config)
-    assert calls == [1], "the rerun must reuse the cached episode and roll out only the missing one"
+    assert seeds == [1], "the rerun must reuse the cached episode and roll out only the missing one"
     assert not (tmp_path / "resumed.partial").exists()
     for resumed, fresh in zip(episode_arrays(config.root), episode_arrays(reference.root), strict=True):
         np.testing.assert_array_equal(resumed, fresh)
