@@ -73,11 +73,22 @@ class GoalImageConfig(PreTrainedConfig):
 
 
 def observed_images(batch: dict[str, Tensor], config: GoalImageConfig) -> tuple[Tensor, Tensor]:
-    """The current frame and the goal image of an observation batch, each (B, 3, S, S), checked."""
-    return tuple(
+    """The current frame and the goal image of an observation batch, each (B, 3, S, S) float32 in [0, 1].
+
+    Raises a clear error naming the key and the fix for a missing, mis-shaped, mis-typed, mis-scaled or
+    non-finite image, and when the batch does not hold one goal image per current frame.
+    """
+    frame, goal = (
         _checked_image(batch, key, what, config)
         for key, what in ((config.image_key, "current frame"), (config.goal_image_key, "goal image"))
     )
+    if goal.shape[0] != frame.shape[0]:
+        raise ValueError(
+            f"The observation holds {frame.shape[0]} current frame(s) under '{config.image_key}' but "
+            f"{goal.shape[0]} goal image(s) under '{config.goal_image_key}'; give one goal image per batch "
+            "element (repeat a shared goal with goal.expand(batch_size, -1, -1, -1))."
+        )
+    return frame, goal
 
 
 def _checked_image(batch: dict[str, Tensor], key: str, what: str, config: GoalImageConfig) -> Tensor:
@@ -92,12 +103,41 @@ def _checked_image(batch: dict[str, Tensor], key: str, what: str, config: GoalIm
             f"{sorted(batch)}.{hint}"
         )
     image, size = batch[key], config.image_size
+    if not isinstance(image, Tensor) or image.dtype != torch.float32:
+        if not isinstance(image, Tensor):
+            kind, fix = f"a {type(image).__name__}", "torch.as_tensor(image) (scaled to float32 in [0, 1])"
+        else:
+            kind, fix = f"a {image.dtype} tensor", "image.float()"
+            if image.dtype == torch.uint8:
+                fix = "image.float() / 255"
+        raise TypeError(
+            f"The {what} '{key}' is {kind}; the policy expects a float32 tensor in [0, 1]. Convert it with "
+            f"`{fix}` (lerobot-eval's preprocess_observation does this for env observations)."
+        )
     expected = (3, size, size)
     if image.ndim != 4 or tuple(image.shape[1:]) != expected:
+        channel_last = image.ndim == 4 and tuple(image.shape[1:]) == (size, size, 3)
+        fix = (
+            "It is channel-last: pass image.permute(0, 3, 1, 2)."
+            if channel_last
+            else f"Render the environment at {size}x{size} (slotmpc_* envs: build the evaluation dataset "
+            f"with --image-size {size})."
+        )
         raise ValueError(
             f"The {what} '{key}' has shape {tuple(image.shape)}; this checkpoint expects "
-            f"(B, {', '.join(map(str, expected))}). Render the environment at {size}x{size} (slotmpc_* envs: "
-            f"build the evaluation dataset with --image-size {size})."
+            f"(B, {', '.join(map(str, expected))}), channel-first. {fix}"
+        )
+    low, high = torch.aminmax(image)
+    low, high = torch.stack((low, high)).tolist()  # one device sync for both bounds
+    if not 0.0 <= low <= high <= 1.0:  # also False for NaN
+        if not torch.isfinite(image).all():
+            raise ValueError(
+                f"The {what} '{key}' contains NaN or inf pixels; pass a finite image (check the camera or "
+                "the rendering of this step)."
+            )
+        fix = " (it looks like [0, 255]: divide by 255)" if 1.0 < high <= 255.0 else ""
+        raise ValueError(
+            f"The {what} '{key}' has values in [{low:g}, {high:g}]; the policy expects pixels in [0, 1]{fix}."
         )
     return image
 
@@ -105,10 +145,18 @@ def _checked_image(batch: dict[str, Tensor], key: str, what: str, config: GoalIm
 def timed_first_action(policy, batch: dict[str, Tensor]) -> Tensor:
     """`select_action` of a goal-image policy: the first action (B, A) of `policy.predict_action_chunk`.
 
-    With `planning_log` set, the call's seconds are appended to that JSON-lines file.
+    A non-finite action never leaves: the policy is reset (its tracked state may be poisoned) and a clear
+    error raised. With `planning_log` set, the call's seconds are appended to that JSON-lines file.
     """
     start = time.perf_counter()
     action = policy.predict_action_chunk(batch)[:, 0]
+    if not torch.isfinite(action).all():
+        policy.reset()
+        raise RuntimeError(
+            f"Policy '{policy.config.type}' computed a non-finite action from finite inputs, so it was not "
+            "returned and the policy was reset. Check the checkpoint's weights for NaN or inf (a diverged "
+            "training run) and retrain from the last good checkpoint."
+        )
     if policy.config.planning_log:
         if action.is_cuda:
             torch.cuda.synchronize(action.device)

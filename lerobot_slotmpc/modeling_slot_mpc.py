@@ -176,6 +176,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
             self.require_trained(
                 tuple(dict.fromkeys(needed)), f"Planning with planner '{self.config.planner}'"
             )
+            self._require_finite_weights()
         frame, goal = observed_images(batch, self.config)
         self._slots = self.scene.encode_frame(frame, self._slots)
         if self._goal is None or not torch.equal(goal, self._goal):
@@ -184,6 +185,15 @@ class SlotMPCPolicy(PreTrainedPolicy):
         if self.config.save_predicted_video:
             self.last_predicted_latents = self.planner.imagine(self._slots, actions)
         return actions
+
+    def _require_finite_weights(self) -> None:
+        """A clear error for NaN or inf weights (a diverged training run), which planning would spread."""
+        for name, weight in self.state_dict().items():
+            if weight.is_floating_point() and not torch.isfinite(weight).all():
+                raise RuntimeError(
+                    f"The weight {name} of this checkpoint contains NaN or inf (a diverged training run?); "
+                    "plan with an earlier checkpoint or retrain that stage."
+                )
 
     @torch.no_grad()
     def decode_predicted_latents(self, latents: Tensor) -> Tensor:
