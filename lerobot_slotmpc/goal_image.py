@@ -127,8 +127,7 @@ def _checked_image(batch: dict[str, Tensor], key: str, what: str, config: GoalIm
             f"The {what} '{key}' has shape {tuple(image.shape)}; this checkpoint expects "
             f"(B, {', '.join(map(str, expected))}), channel-first. {fix}"
         )
-    low, high = torch.aminmax(image)
-    low, high = torch.stack((low, high)).tolist()  # one device sync for both bounds
+    low, high = (bound.item() for bound in torch.aminmax(image))
     if not 0.0 <= low <= high <= 1.0:  # also False for NaN
         if not torch.isfinite(image).all():
             raise ValueError(
