@@ -5,6 +5,7 @@ from dataclasses import dataclass
 from lerobot.configs import PreTrainedConfig
 from lerobot.optim import AdamConfig
 
+from .config_errors import raised_as_config_errors
 from .goal_image import GoalImageConfig
 
 
@@ -27,11 +28,12 @@ class GCBCConfig(GoalImageConfig):
     grad_clip_norm: float = 10.0
 
     def __post_init__(self):
-        super().__post_init__()
-        if not 1 <= self.goal_stride <= self.goal_horizon:
-            raise ValueError(
-                f"goal_stride ({self.goal_stride}) must be between 1 and goal_horizon ({self.goal_horizon})."
-            )
+        with raised_as_config_errors():
+            super().__post_init__()
+            if not 1 <= self.goal_stride <= self.goal_horizon:
+                raise ValueError(
+                    f"goal_stride ({self.goal_stride}) must be between 1 and goal_horizon ({self.goal_horizon})."
+                )
 
     @property
     def goal_offsets(self) -> list[int]:

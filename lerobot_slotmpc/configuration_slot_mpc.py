@@ -6,6 +6,7 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig, LRSchedulerConfig
 
+from .config_errors import raised_as_config_errors
 from .goal_image import GoalImageConfig
 from .models.blocks import require_choice
 from .models.savi import SLOT_INITS, TRANSITION_NORMS
@@ -100,22 +101,30 @@ class SlotMPCConfig(GoalImageConfig):
     save_predicted_video: bool = False
 
     def __post_init__(self):
-        super().__post_init__()
-        for name, value, choices in (
-            ("stage", self.stage, STAGES),
-            ("scene_model", self.scene_model, SCENE_MODELS),
-            ("slot_init", self.slot_init, SLOT_INITS),
-            ("transition_norm", self.transition_norm, TRANSITION_NORMS),
-            ("planner", self.planner, PLANNERS),
-            ("plan_init", self.plan_init, PLAN_INITS),
-            ("objective", self.objective, OBJECTIVES),
-            ("planning_dtype", self.planning_dtype, PLANNING_DTYPES),
-        ):
-            require_choice(name, value, choices)
-        if min(self.gradient_iterations, self.mppi_iterations, self.gradient_horizon, self.mppi_horizon) < 1:
-            raise ValueError("planner horizons and iteration counts must be at least 1.")
-        if self.mppi_elites > self.mppi_samples or self.mppi_policy_samples > self.mppi_samples:
-            raise ValueError("mppi_elites and mppi_policy_samples must not exceed mppi_samples.")
+        with raised_as_config_errors():
+            super().__post_init__()
+            for name, value, choices in (
+                ("stage", self.stage, STAGES),
+                ("scene_model", self.scene_model, SCENE_MODELS),
+                ("slot_init", self.slot_init, SLOT_INITS),
+                ("transition_norm", self.transition_norm, TRANSITION_NORMS),
+                ("planner", self.planner, PLANNERS),
+                ("plan_init", self.plan_init, PLAN_INITS),
+                ("objective", self.objective, OBJECTIVES),
+                ("planning_dtype", self.planning_dtype, PLANNING_DTYPES),
+            ):
+                require_choice(name, value, choices)
+            self._check_planner_sizes()
+
+    def _check_planner_sizes(self) -> None:
+        for name in ("gradient_iterations", "mppi_iterations", "gradient_horizon", "mppi_horizon"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}.")
+        for name in ("mppi_elites", "mppi_policy_samples"):
+            if getattr(self, name) > self.mppi_samples:
+                raise ValueError(
+                    f"{name} ({getattr(self, name)}) must not exceed mppi_samples ({self.mppi_samples})."
+                )
 
     # --- Temporal windows requested from the dataset, per stage.
     @property

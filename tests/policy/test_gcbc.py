@@ -5,6 +5,7 @@ import torch
 from lerobot.configs.types import FeatureType, PolicyFeature
 
 from lerobot_slotmpc import GCBCConfig, GCBCPolicy
+from lerobot_slotmpc.config_errors import ConfigError
 from lerobot_slotmpc.modeling_gcbc import hindsight_goals
 
 from .helpers import ACTION_DIM, checkpoint, lerobot_train, random_observation, write_synthetic_dataset
@@ -21,7 +22,7 @@ def tiny_gcbc(**overrides) -> GCBCPolicy:
 
 def test_goal_window_is_the_current_frame_then_every_stride_up_to_the_horizon():
     assert GCBCConfig(goal_horizon=96, goal_stride=8).observation_delta_indices == [0, *range(8, 97, 8)]
-    with pytest.raises(ValueError, match="goal_stride"):
+    with pytest.raises(ConfigError, match="goal_stride"):
         GCBCConfig(goal_horizon=4, goal_stride=8)
 
 

@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from lerobot_slotmpc import SlotMPCPolicy, make_slot_mpc_pre_post_processors
+from lerobot_slotmpc.config_errors import ConfigError
 
 from .helpers import random_observation, tiny_config, train_from_scratch, trained_policy
 
@@ -116,7 +117,7 @@ def test_action_scaling_ignores_dataset_statistics():
     ],
 )
 def test_unknown_choice_is_a_clear_error(field, value, choices):
-    with pytest.raises(ValueError, match=f"Unknown {field} '{value}': choose one of {choices}"):
+    with pytest.raises(ConfigError, match=f"Unknown {field} '{value}': choose one of {choices}"):
         tiny_config(**{field: value})
 
 
