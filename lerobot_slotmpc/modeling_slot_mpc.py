@@ -1,5 +1,7 @@
 """The Slot-MPC LeRobot policy: staged training of SAVi, cOCVP and the policy prior; planning in select_action."""
 
+import logging
+
 import torch
 from huggingface_hub import ModelCard
 from lerobot.policies.pretrained import PreTrainedPolicy
@@ -108,23 +110,34 @@ class SlotMPCPolicy(PreTrainedPolicy):
         return self._stage_module(self.config.stage).parameters()
 
     def require_trained(self, stages: tuple[str, ...], purpose: str) -> None:
-        """Raise a clear error if any of `stages` was never trained in this policy's weights."""
+        """Raise a clear error if any of `stages` is not trained in this policy's weights (never trained, or
+        trained before an earlier stage was trained again)."""
         missing = [s for s in stages if not self.trained_stages[STAGES.index(s)]]
         if missing:
             raise RuntimeError(
-                f"{purpose} needs trained {', '.join(missing)} weights, but this checkpoint has none. Train "
-                f"stage '{missing[0]}' first and continue from its checkpoint with "
+                f"{purpose} needs trained {', '.join(missing)} weights, but this checkpoint has none that "
+                "fit its earlier stages (never trained, or trained before an earlier stage was retrained). "
+                f"Train stage '{missing[0]}' and continue from its checkpoint with "
                 "--policy.path=<previous run>/checkpoints/last/pretrained_model."
             )
 
     def update(self) -> None:
-        """Called by lerobot-train after every optimizer step: mark the current stage as trained."""
-        self.trained_stages[STAGES.index(self.config.stage)] = True
+        """Called by lerobot-train after every optimizer step: mark the current stage as trained and every
+        later stage as untrained (they learned from the current stage's old weights)."""
+        index = STAGES.index(self.config.stage)
+        self.trained_stages[index] = True
+        self.trained_stages[index + 1 :] = False
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
         stage = self.config.stage
         if not self._prerequisites_checked:
             self.require_trained(PREREQUISITES[stage], f"Training stage '{stage}'")
+            later = [s for s in STAGES[STAGES.index(stage) + 1 :] if self.trained_stages[STAGES.index(s)]]
+            if later:
+                logging.warning(
+                    f"Training stage '{stage}' marks the trained {', '.join(later)} weights untrained: they "
+                    f"fit the old {stage} weights. Train stage '{later[0]}' again before planning."
+                )
             self._prerequisites_checked = True
         frames = batch[self.config.image_key]
         pad = batch.get(f"{self.config.image_key}_is_pad")

@@ -79,3 +79,16 @@ def test_planning_with_an_untrained_stage_fails_clearly(chained_runs):
     policy = load(chained_runs["dynamics"])
     with pytest.raises(RuntimeError, match="needs trained policy weights"):
         policy.select_action(random_observation())
+
+
+def test_retraining_a_stage_marks_every_later_stage_untrained(chained_runs, tmp_path):
+    root = write_synthetic_dataset(tmp_path / "data", episodes=1)
+    again = tmp_path / "savi_again"
+    previous = f"--policy.path={checkpoint(chained_runs['policy'])}"
+    result = lerobot_train(again, root, previous, "--policy.stage=savi", steps=1)
+    assert result.returncode == 0, result.stderr[-4000:]
+    assert "marks the trained dynamics, policy weights untrained" in result.stdout + result.stderr
+    policy = load(again)
+    assert policy.trained_stages.tolist() == [True, False, False]
+    with pytest.raises(RuntimeError, match="needs trained dynamics, policy weights.*Train stage 'dynamics'"):
+        policy.select_action(random_observation())
