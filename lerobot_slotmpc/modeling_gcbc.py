@@ -6,6 +6,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION
 from torch import Tensor
 
+from .checkpoint_weights import load_checkpoint
 from .configuration_gcbc import GCBCConfig
 from .goal_image import observed_images, timed_first_action
 from .models import GoalConditionedPolicy
@@ -16,6 +17,15 @@ def hindsight_goals(frames: Tensor, generator: torch.Generator | None = None) ->
     batch, window = frames.shape[:2]
     pick = torch.randint(1, window, (batch,), generator=generator, device=frames.device)
     return frames[torch.arange(batch, device=frames.device), pick]
+
+
+def _action_dim(config: GCBCConfig) -> int:
+    if ACTION not in config.output_features:
+        raise ValueError(
+            f"GC-BC learns actions, but the dataset has no '{ACTION}' feature. Train it on expert "
+            "demonstrations with actions (e.g. built by `python -m dataset_builders ... --kind expert`)."
+        )
+    return config.output_features[ACTION].shape[0]
 
 
 class GCBCPolicy(PreTrainedPolicy):
@@ -32,8 +42,13 @@ class GCBCPolicy(PreTrainedPolicy):
             image_size=config.image_size,
             channels=config.encoder_channels,
             hidden_dim=config.hidden_dim,
-            action_dim=config.output_features[ACTION].shape[0],
+            action_dim=_action_dim(config),
         )
+
+    @classmethod
+    def _load_as_safetensor(cls, model, model_file: str, map_location: str, strict: bool):
+        """LeRobot's weight loading, with a one-line reason and fix for weights that cannot be used."""
+        return load_checkpoint(model, model_file, map_location, strict)
 
     def get_optim_params(self):
         return self.parameters()

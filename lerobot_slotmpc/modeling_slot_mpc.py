@@ -8,6 +8,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION
 from torch import Tensor, nn
 
+from .checkpoint_weights import load_checkpoint
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .goal_image import observed_images, timed_first_action
 from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
@@ -25,6 +26,23 @@ Stages trained in these weights are recorded in the `trained_stages` buffer (sav
 
 # What each stage needs trained before it can start, and what planning needs.
 PREREQUISITES = {"savi": (), "dynamics": ("savi",), "policy": ("savi", "dynamics")}
+# The action size of the (untrained) dynamics and prior when stage savi learns from a dataset without actions;
+# a later stage on data with actions starts them afresh at that data's size.
+NO_ACTION_DIM = 1
+
+
+def action_dim_of(config: SlotMPCConfig) -> int:
+    """The size of the actions the dynamics and prior act on; only stage savi may do without actions."""
+    action = config.output_features.get(ACTION)
+    if action is not None:
+        return action.shape[0]
+    if config.stage == "savi":
+        return NO_ACTION_DIM
+    raise ValueError(
+        f"Stage '{config.stage}' learns from actions, but the dataset has no '{ACTION}' feature. Train it on a "
+        "dataset with actions (e.g. one built by `python -m dataset_builders`); only stage savi learns from "
+        "frames alone."
+    )
 
 
 def build_scene_model(config: SlotMPCConfig) -> SceneModel:
@@ -87,8 +105,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
         config.validate_features()
         self.config = config
         self.scene = build_scene_model(config)
-        action_dim = config.output_features[ACTION].shape[0]
-        io = {"slot_dim": self.scene.slot_dim, "action_dim": action_dim}
+        io = {"slot_dim": self.scene.slot_dim, "action_dim": action_dim_of(config)}
         self.dynamics = ActionConditionedPredictor(**io, **transformer_sizes(config, "predictor"))
         self.prior = SlotPolicy(**io, **transformer_sizes(config, "policy"))
         # One flag per stage, saved with the weights: which modules have been trained so far.
@@ -166,6 +183,18 @@ class SlotMPCPolicy(PreTrainedPolicy):
         image_loss = masked_mse(self.scene.decode(predicted).image, frames[:, 1:], valid)
         loss = self.config.image_loss_weight * image_loss + self.config.slot_loss_weight * slot_loss
         return loss, {"image_loss": image_loss.item(), "slot_loss": slot_loss.item()}
+
+    @classmethod
+    def _load_as_safetensor(cls, model, model_file: str, map_location: str, strict: bool):
+        """LeRobot's weight loading with clear errors; weights of another shape in a stage the checkpoint never
+        trained (e.g. a savi checkpoint made on other actions) are left out, so that stage starts afresh."""
+        return load_checkpoint(model, model_file, map_location, strict, model._untrained_in_checkpoint)
+
+    def _untrained_in_checkpoint(self, name: str, weights: dict[str, Tensor]) -> bool:
+        """Whether checkpoint weight `name` belongs to a stage the checkpoint's `trained_stages` marks untrained."""
+        module = getattr(self, name.split(".", 1)[0], None)
+        stage = next((stage for stage in STAGES if self._stage_module(stage) is module), None)
+        return stage is not None and not weights["trained_stages"][STAGES.index(stage)]
 
     def generate_model_card(self, *args, **kwargs) -> ModelCard:
         card = super().generate_model_card(*args, **kwargs)

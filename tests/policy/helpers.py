@@ -43,11 +43,12 @@ ACTION_DIM = 4
 IMAGE_SIZE = 64
 
 
-def tiny_config(**overrides) -> SlotMPCConfig:
+def tiny_config(actions: bool = True, **overrides) -> SlotMPCConfig:
+    """A tiny config with the features of a synthetic dataset (with or without `action`)."""
     config = SlotMPCConfig(**{**TINY, "device": "cpu", "push_to_hub": False, **overrides})
     size = overrides.get("image_size", IMAGE_SIZE)
     config.input_features = {"observation.image": PolicyFeature(FeatureType.VISUAL, (3, size, size))}
-    config.output_features = {"action": PolicyFeature(FeatureType.ACTION, (ACTION_DIM,))}
+    config.output_features = {"action": PolicyFeature(FeatureType.ACTION, (ACTION_DIM,))} if actions else {}
     return config
 
 
@@ -68,15 +69,22 @@ def render(agent: np.ndarray, obstacle: np.ndarray, size: int) -> np.ndarray:
 
 
 def write_synthetic_dataset(
-    root: Path, episodes: int = 3, length: int = 12, size: int = IMAGE_SIZE, seed: int = 0, with_image=True
+    root: Path,
+    episodes: int = 3,
+    length: int = 12,
+    size: int = IMAGE_SIZE,
+    seed: int = 0,
+    with_image=True,
+    with_action=True,
 ) -> Path:
     """A small LeRobotDataset in the layout of `dataset_builders`: the agent square moves with the action."""
     features = {
         "observation.environment_state": {"dtype": "float32", "shape": (4,), "names": None},
-        "action": {"dtype": "float32", "shape": (ACTION_DIM,), "names": None},
         "next.reward": {"dtype": "float32", "shape": (1,), "names": None},
         "next.success": {"dtype": "bool", "shape": (1,), "names": None},
     }
+    if with_action:
+        features["action"] = {"dtype": "float32", "shape": (ACTION_DIM,), "names": None}
     if with_image:
         features["observation.image"] = {
             "dtype": "image",
@@ -91,13 +99,14 @@ def write_synthetic_dataset(
             action = rng.uniform(-1, 1, ACTION_DIM).astype(np.float32)
             frame = {
                 "observation.environment_state": np.concatenate([agent, obstacle]).astype(np.float32),
-                "action": action,
                 "next.reward": np.zeros(1, np.float32),
                 "next.success": np.zeros(1, bool),
                 "task": "move the red square",
             }
             if with_image:
                 frame["observation.image"] = render(agent, obstacle, size)
+            if with_action:
+                frame["action"] = action
             dataset.add_frame(frame)
             agent = np.clip(agent + 0.1 * action[:2], 0, 1)
         dataset.save_episode()
@@ -128,9 +137,11 @@ def lerobot_train(output_dir: Path, dataset_root: Path, *policy_args: str, steps
     return subprocess.run(command, capture_output=True, text=True, timeout=600)
 
 
-def train_from_scratch(tmp_path: Path, *policy_args: str, with_image: bool = True):
+def train_from_scratch(tmp_path: Path, *policy_args: str, with_image: bool = True, with_action: bool = True):
     """One `lerobot-train` step of a fresh tiny slot_mpc policy on a one-episode synthetic dataset."""
-    root = write_synthetic_dataset(tmp_path / "data", episodes=1, with_image=with_image)
+    root = write_synthetic_dataset(
+        tmp_path / "data", episodes=1, with_image=with_image, with_action=with_action
+    )
     fresh = ["--policy.type=slot_mpc", "--policy.push_to_hub=false", *tiny_cli_overrides()]
     return lerobot_train(tmp_path / "out", root, *fresh, *policy_args, steps=1)
 
