@@ -1,11 +1,14 @@
 """The Slot-MPC LeRobot policy: staged training of SAVi, cOCVP and the policy prior; planning in select_action."""
 
+import logging
+
 import torch
 from huggingface_hub import ModelCard
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION
 from torch import Tensor, nn
 
+from .checkpoint_weights import load_checkpoint
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .goal_image import observed_images, timed_first_action
 from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
@@ -24,6 +27,23 @@ Stages trained in these weights are recorded in the `trained_stages` buffer (sav
 
 # What each stage needs trained before it can start, and what planning needs.
 PREREQUISITES = {"savi": (), "dynamics": ("savi",), "policy": ("savi", "dynamics")}
+# The action size of the (untrained) dynamics and prior when stage savi learns from a dataset without actions;
+# a later stage on data with actions starts them afresh at that data's size.
+NO_ACTION_DIM = 1
+
+
+def action_dim_of(config: SlotMPCConfig) -> int:
+    """The size of the actions the dynamics and prior act on; only stage savi may do without actions."""
+    action = config.output_features.get(ACTION)
+    if action is not None:
+        return action.shape[0]
+    if config.stage == "savi":
+        return NO_ACTION_DIM
+    raise ValueError(
+        f"Stage '{config.stage}' learns from actions, but the dataset has no '{ACTION}' feature. Train it on a "
+        "dataset with actions (e.g. one built by `python -m dataset_builders`); only stage savi learns from "
+        "frames alone."
+    )
 
 
 def build_scene_model(config: SlotMPCConfig) -> SceneModel:
@@ -88,8 +108,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
         config.validate_features()
         self.config = config
         self.scene = build_scene_model(config)
-        action_dim = config.output_features[ACTION].shape[0]
-        io = {"slot_dim": self.scene.slot_dim, "action_dim": action_dim}
+        io = {"slot_dim": self.scene.slot_dim, "action_dim": action_dim_of(config)}
         self.dynamics = ActionConditionedPredictor(**io, **transformer_sizes(config, "predictor"))
         self.prior = SlotPolicy(**io, **transformer_sizes(config, "policy"))
         # One flag per stage, saved with the weights: which modules have been trained so far.
@@ -111,23 +130,34 @@ class SlotMPCPolicy(PreTrainedPolicy):
         return self._stage_module(self.config.stage).parameters()
 
     def require_trained(self, stages: tuple[str, ...], purpose: str) -> None:
-        """Raise a clear error if any of `stages` was never trained in this policy's weights."""
+        """Raise a clear error if any of `stages` is not trained in this policy's weights (never trained, or
+        trained before an earlier stage was trained again)."""
         missing = [s for s in stages if not self.trained_stages[STAGES.index(s)]]
         if missing:
             raise RuntimeError(
-                f"{purpose} needs trained {', '.join(missing)} weights, but this checkpoint has none. Train "
-                f"stage '{missing[0]}' first and continue from its checkpoint with "
+                f"{purpose} needs trained {', '.join(missing)} weights, but this checkpoint has none that "
+                "fit its earlier stages (never trained, or trained before an earlier stage was retrained). "
+                f"Train stage '{missing[0]}' and continue from its checkpoint with "
                 "--policy.path=<previous run>/checkpoints/last/pretrained_model."
             )
 
     def update(self) -> None:
-        """Called by lerobot-train after every optimizer step: mark the current stage as trained."""
-        self.trained_stages[STAGES.index(self.config.stage)] = True
+        """Called by lerobot-train after every optimizer step: mark the current stage as trained and every
+        later stage as untrained (they learned from the current stage's old weights)."""
+        index = STAGES.index(self.config.stage)
+        self.trained_stages[index] = True
+        self.trained_stages[index + 1 :] = False
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
         stage = self.config.stage
         if not self._prerequisites_checked:
             self.require_trained(PREREQUISITES[stage], f"Training stage '{stage}'")
+            later = [s for s in STAGES[STAGES.index(stage) + 1 :] if self.trained_stages[STAGES.index(s)]]
+            if later:
+                logging.warning(
+                    f"Training stage '{stage}' marks the trained {', '.join(later)} weights untrained: they "
+                    f"fit the old {stage} weights. Train stage '{later[0]}' again before planning."
+                )
             self._prerequisites_checked = True
         frames = batch[self.config.image_key]
         pad = batch.get(f"{self.config.image_key}_is_pad")
@@ -174,6 +204,18 @@ class SlotMPCPolicy(PreTrainedPolicy):
         loss = self.config.image_loss_weight * image_loss + self.config.slot_loss_weight * slot_loss
         return loss, {"image_loss": image_loss.item(), "slot_loss": slot_loss.item()}
 
+    @classmethod
+    def _load_as_safetensor(cls, model, model_file: str, map_location: str, strict: bool):
+        """LeRobot's weight loading with clear errors; weights of another shape in a stage the checkpoint never
+        trained (e.g. a savi checkpoint made on other actions) are left out, so that stage starts afresh."""
+        return load_checkpoint(model, model_file, map_location, strict, model._untrained_in_checkpoint)
+
+    def _untrained_in_checkpoint(self, name: str, weights: dict[str, Tensor]) -> bool:
+        """Whether checkpoint weight `name` belongs to a stage the checkpoint's `trained_stages` marks untrained."""
+        module = getattr(self, name.split(".", 1)[0], None)
+        stage = next((stage for stage in STAGES if self._stage_module(stage) is module), None)
+        return stage is not None and not weights["trained_stages"][STAGES.index(stage)]
+
     def generate_model_card(self, *args, **kwargs) -> ModelCard:
         card = super().generate_model_card(*args, **kwargs)
         card.text += MODEL_CARD_NOTE
@@ -196,6 +238,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
             self.require_trained(
                 tuple(dict.fromkeys(needed)), f"Planning with planner '{self.config.planner}'"
             )
+            self._require_finite_weights()
         frame, goal = observed_images(batch, self.config)
         self._slots = self.scene.encode_frame(frame, self._slots)
         if self._goal is None or not torch.equal(goal, self._goal):
@@ -204,6 +247,15 @@ class SlotMPCPolicy(PreTrainedPolicy):
         if self.config.save_predicted_video:
             self.last_predicted_latents = self.planner.imagine(self._slots, actions)
         return actions
+
+    def _require_finite_weights(self) -> None:
+        """A clear error for NaN or inf weights (a diverged training run), which planning would spread."""
+        for name, weight in self.state_dict().items():
+            if weight.is_floating_point() and not torch.isfinite(weight).all():
+                raise RuntimeError(
+                    f"The weight {name} of this checkpoint contains NaN or inf (a diverged training run?); "
+                    "plan with an earlier checkpoint or retrain that stage."
+                )
 
     @torch.no_grad()
     def decode_predicted_latents(self, latents: Tensor) -> Tensor:
