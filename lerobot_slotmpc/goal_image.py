@@ -6,19 +6,31 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import torch
 from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
-from lerobot.utils.constants import OBS_IMAGE, OBS_IMAGES
-from torch import Tensor
+from lerobot.utils.constants import OBS_IMAGES
+from PIL import Image, UnidentifiedImageError
+from torch import Tensor, nn
+
+from .image_processor import square_resize
 
 
 @dataclass
 class GoalImageConfig(PreTrainedConfig):
     """Inputs and action scaling of a policy that acts on the current frame toward a goal image."""
 
-    image_key: str = OBS_IMAGE
+    # The camera the policy reads. None: the dataset's only camera (whatever its name), chosen when the
+    # policy is built and saved in the checkpoint's config; with several cameras, name one.
+    image_key: str | None = None
     goal_image_key: str = f"{OBS_IMAGES}.goal"
+    # Frames and goal images of any size are cropped to a square and resized to image_size by the policy's
+    # preprocessor. image_crop: [top, left, height, width] in pixels (a square); None: the centred square.
     image_size: int = 64
+    image_crop: list[int] | None = None
+    # A PNG or JPEG goal picture (any size, the training camera's view) used for every batch element instead
+    # of the observation's goal image, e.g. on a robot or in LeRobot's own envs. Loaded when the policy is built.
+    goal_image: str | None = None
     # Actions are used as they come (in [action_low, action_high]); no dataset statistics are involved,
     # so the scaling is identical whatever dataset a policy (or a training stage) learns from.
     action_low: float = -1.0
@@ -53,23 +65,70 @@ class GoalImageConfig(PreTrainedConfig):
         return None  # planning and behaviour cloning toward a goal image read no rewards
 
     def validate_features(self) -> None:
-        """Keep only the camera image as input and check it against the configured image size."""
+        """Pick the camera (`image_key`, or the only one) and keep it as the policy's one input feature."""
         features = self.input_features or {}
-        image = features.get(self.image_key)
+        cameras = sorted(
+            key
+            for key, feature in features.items()
+            if feature.type is FeatureType.VISUAL and key != self.goal_image_key
+        )
+        if self.image_key is None and len(cameras) > 1:
+            raise ValueError(
+                f"Policy '{self.type}' reads one camera, but the inputs have {len(cameras)}: {cameras}. "
+                f"Choose one with --policy.image_key={cameras[0]} (or another of them)."
+            )
+        key = self.image_key or (cameras[0] if cameras else None)
+        image = features.get(key)
         if image is None or image.type is not FeatureType.VISUAL:
+            wanted = f"the image feature '{key}'" if key else "a camera image (a VISUAL input feature)"
             raise ValueError(
-                f"Policy '{self.type}' needs the image feature '{self.image_key}', but the inputs are "
-                f"{sorted(features)}. Build the dataset with `python -m dataset_builders`, or point "
-                "--policy.image_key at the dataset's camera key."
+                f"Policy '{self.type}' needs {wanted}, but the inputs are {sorted(features)}. Build the "
+                "dataset with `python -m dataset_builders`, or point --policy.image_key at the dataset's camera."
             )
-        expected = (3, self.image_size, self.image_size)
-        if tuple(image.shape) != expected:
+        if len(image.shape) != 3 or image.shape[0] != 3:
             raise ValueError(
-                f"Image feature '{self.image_key}' has shape {tuple(image.shape)} but the model expects "
-                f"{expected}. Rebuild the dataset with --image-size {self.image_size} or set "
-                f"--policy.image_size={image.shape[-1]}."
+                f"Camera '{key}' must hold RGB images (3, H, W), but its shape is {image.shape}."
             )
-        self.input_features = {self.image_key: image}
+        self.image_key = key
+        self.input_features = {key: image}
+
+
+class GoalPicture(nn.Module):
+    """The goal picture of `config.goal_image`, read and brought to `image_size` once, when the policy is built.
+
+    Calling it on an observation batch returns the batch with that picture as the goal image of every element
+    (a shallow copy); without a goal picture the batch comes back as it is.
+    """
+
+    def __init__(self, config: GoalImageConfig):
+        super().__init__()
+        self.key = config.goal_image_key
+        self.camera_key = config.image_key
+        picture = None if config.goal_image is None else read_goal_picture(config)
+        self.register_buffer("picture", picture, persistent=False)
+
+    def forward(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        if self.picture is None or self.camera_key not in batch:
+            return batch
+        return {**batch, self.key: self.picture.expand(batch[self.camera_key].shape[0], -1, -1, -1)}
+
+
+def read_goal_picture(config: GoalImageConfig) -> Tensor:
+    """`config.goal_image` as a float (1, 3, S, S) image in [0, 1], cropped and resized like the frames."""
+    path = Path(config.goal_image)
+    try:
+        with Image.open(path) as picture:
+            pixels = np.asarray(picture.convert("RGB"))
+    except FileNotFoundError:
+        raise FileNotFoundError(
+            f"--policy.goal_image: no file at '{path}'. Pass the path of a PNG or JPEG goal picture."
+        ) from None
+    except (UnidentifiedImageError, OSError) as error:
+        raise ValueError(
+            f"--policy.goal_image: '{path}' cannot be read as an image ({error}); pass a PNG or JPEG file."
+        ) from None
+    image = torch.from_numpy(pixels.copy()).permute(2, 0, 1)[None].float() / 255
+    return square_resize(image, config.image_size, config.image_crop)
 
 
 def observed_images(batch: dict[str, Tensor], config: GoalImageConfig) -> tuple[Tensor, Tensor]:

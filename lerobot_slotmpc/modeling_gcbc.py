@@ -7,7 +7,7 @@ from lerobot.utils.constants import ACTION
 from torch import Tensor
 
 from .configuration_gcbc import GCBCConfig
-from .goal_image import observed_images, timed_first_action
+from .goal_image import GoalPicture, observed_images, timed_first_action
 from .models import GoalConditionedPolicy
 
 
@@ -28,6 +28,7 @@ class GCBCPolicy(PreTrainedPolicy):
         super().__init__(config)
         config.validate_features()
         self.config = config
+        self.goal_picture = GoalPicture(config)  # --policy.goal_image, read now
         self.net = GoalConditionedPolicy(
             image_size=config.image_size,
             channels=config.encoder_channels,
@@ -56,7 +57,7 @@ class GCBCPolicy(PreTrainedPolicy):
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
         """The action (B, 1, A) toward the goal image, within the action bounds."""
-        frame, goal = observed_images(batch, self.config)
+        frame, goal = observed_images(self.goal_picture(batch), self.config)
         return self.net(frame, goal).clamp(self.config.action_low, self.config.action_high)[:, None]
 
     @torch.no_grad()

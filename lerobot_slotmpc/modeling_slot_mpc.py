@@ -7,7 +7,7 @@ from lerobot.utils.constants import ACTION
 from torch import Tensor, nn
 
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
-from .goal_image import observed_images, timed_first_action
+from .goal_image import GoalPicture, observed_images, timed_first_action
 from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
 from .planning import Planner, decode_predicted_latents
 
@@ -84,6 +84,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
         super().__init__(config)
         config.validate_features()
         self.config = config
+        self.goal_picture = GoalPicture(config)  # --policy.goal_image, read now
         self.scene = build_scene_model(config)
         action_dim = config.output_features[ACTION].shape[0]
         io = {"slot_dim": self.scene.slot_dim, "action_dim": action_dim}
@@ -176,7 +177,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
             self.require_trained(
                 tuple(dict.fromkeys(needed)), f"Planning with planner '{self.config.planner}'"
             )
-        frame, goal = observed_images(batch, self.config)
+        frame, goal = observed_images(self.goal_picture(batch), self.config)
         self._slots = self.scene.encode_frame(frame, self._slots)
         if self._goal is None or not torch.equal(goal, self._goal):
             self._goal, self._goal_slots = goal.clone(), self.scene.encode_frame(goal)

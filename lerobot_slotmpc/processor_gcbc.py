@@ -3,9 +3,10 @@
 from typing import Any
 
 import torch
-from lerobot.processor import PolicyAction, PolicyProcessorPipeline, make_default_pre_post_processors
+from lerobot.processor import PolicyAction, PolicyProcessorPipeline
 
 from .configuration_gcbc import GCBCConfig
+from .image_processor import make_goal_image_pre_post_processors
 
 
 def make_gcbc_pre_post_processors(
@@ -14,5 +15,5 @@ def make_gcbc_pre_post_processors(
     PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
 ]:
-    """LeRobot's default pipelines; every normalization mode is IDENTITY, as for Slot-MPC."""
-    return make_default_pre_post_processors(config, dataset_stats)
+    """The pipelines of Slot-MPC: images brought to `image_size`, every normalization mode IDENTITY."""
+    return make_goal_image_pre_post_processors(config, dataset_stats)

@@ -73,13 +73,14 @@ def test_robosuite_eval_writes_a_success_figure(robosuite_eval, tiny_checkpoint,
     assert successes(output) == [False]
 
 
-def test_checkpoint_with_another_image_size_is_a_clear_error(metaworld_eval, tiny_checkpoint, tmp_path):
-    checkpoint = tiny_checkpoint(4, image_size=32)
-    result = lerobot_eval(
-        checkpoint, "slotmpc_metaworld", "button-press-v3", metaworld_eval, tmp_path / "out"
-    )
-    assert result.returncode != 0
-    assert "has shape (1, 3, 64, 64); this checkpoint expects" in result.stderr
+def test_checkpoint_of_another_image_size_evaluates_on_frames_its_preprocessor_resizes(
+    metaworld_eval, tiny_checkpoint, tmp_path
+):
+    checkpoint = tiny_checkpoint(4, image_size=32)  # the env renders 64x64 frames and goal images
+    output = tmp_path / "out"
+    result = lerobot_eval(checkpoint, "slotmpc_metaworld", "button-press-v3", metaworld_eval, output)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert successes(output) == [False]
 
 
 def test_gcbc_checkpoint_evaluates_on_the_same_env_and_logs_its_time_per_step(metaworld_eval, tmp_path):

@@ -68,9 +68,16 @@ def render(agent: np.ndarray, obstacle: np.ndarray, size: int) -> np.ndarray:
 
 
 def write_synthetic_dataset(
-    root: Path, episodes: int = 3, length: int = 12, size: int = IMAGE_SIZE, seed: int = 0, with_image=True
+    root: Path,
+    episodes: int = 3,
+    length: int = 12,
+    size: int = IMAGE_SIZE,
+    seed: int = 0,
+    with_image=True,
+    camera: str = "observation.image",
 ) -> Path:
-    """A small LeRobotDataset in the layout of `dataset_builders`: the agent square moves with the action."""
+    """A small LeRobotDataset in the layout of `dataset_builders` (its one camera under `camera`): the agent
+    square moves with the action."""
     features = {
         "observation.environment_state": {"dtype": "float32", "shape": (4,), "names": None},
         "action": {"dtype": "float32", "shape": (ACTION_DIM,), "names": None},
@@ -78,7 +85,7 @@ def write_synthetic_dataset(
         "next.success": {"dtype": "bool", "shape": (1,), "names": None},
     }
     if with_image:
-        features["observation.image"] = {
+        features[camera] = {
             "dtype": "image",
             "shape": (size, size, 3),
             "names": ["height", "width", "channels"],
@@ -97,7 +104,7 @@ def write_synthetic_dataset(
                 "task": "move the red square",
             }
             if with_image:
-                frame["observation.image"] = render(agent, obstacle, size)
+                frame[camera] = render(agent, obstacle, size)
             dataset.add_frame(frame)
             agent = np.clip(agent + 0.1 * action[:2], 0, 1)
         dataset.save_episode()
@@ -139,9 +146,11 @@ def checkpoint(output_dir: Path) -> Path:
     return output_dir / "checkpoints" / "last" / "pretrained_model"
 
 
-def random_observation(batch: int = 2, size: int = IMAGE_SIZE, seed: int = 0) -> dict[str, torch.Tensor]:
+def random_observation(
+    batch: int = 2, size: int = IMAGE_SIZE, seed: int = 0, camera: str = "observation.image"
+) -> dict[str, torch.Tensor]:
     generator = torch.Generator().manual_seed(seed)
     return {
-        "observation.image": torch.rand(batch, 3, size, size, generator=generator),
+        camera: torch.rand(batch, 3, size, size, generator=generator),
         "observation.images.goal": torch.rand(batch, 3, size, size, generator=generator),
     }

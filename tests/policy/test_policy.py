@@ -120,13 +120,6 @@ def test_unknown_choice_is_a_clear_error(field, value, choices):
         tiny_config(**{field: value})
 
 
-def test_image_size_mismatch_is_a_clear_error():
-    config = tiny_config(image_size=32)
-    config.image_size = 64
-    with pytest.raises(ValueError, match=r"has shape \(3, 32, 32\) but the model expects \(3, 64, 64\)"):
-        SlotMPCPolicy(config)
-
-
 def test_missing_goal_image_is_a_clear_error():
     policy = trained_policy(planner="none")
     observation = random_observation()
@@ -147,7 +140,7 @@ def test_wrongly_sized_goal_image_is_a_clear_error():
 def test_dataset_without_image_feature_is_a_clear_error(tmp_path):
     result = train_from_scratch(tmp_path, with_image=False)
     assert result.returncode != 0
-    assert "Policy 'slot_mpc' needs the image feature 'observation.image'" in result.stderr
+    assert "Policy 'slot_mpc' needs a camera image (a VISUAL input feature)" in result.stderr
 
 
 def test_planning_log_records_every_call(tmp_path):

@@ -1,7 +1,9 @@
-"""Real `lerobot-train` runs of the three stages, chained through --policy.path, on a synthetic dataset."""
+"""Real `lerobot-train` runs of the three stages, chained through --policy.path, on a synthetic dataset whose
+one camera is LeRobot-style `observation.images.cam` at 96x96 (the model sees 64x64)."""
 
 import pytest
 import torch
+from lerobot.policies import make_pre_post_processors
 
 from lerobot_slotmpc import SlotMPCPolicy
 
@@ -15,13 +17,14 @@ from .helpers import (
 )
 
 pytestmark = pytest.mark.slow
+CAMERA = "observation.images.cam"
 
 
 @pytest.fixture(scope="module")
 def chained_runs(tmp_path_factory):
     """Train savi -> dynamics -> policy for two steps each; returns the output dirs by stage."""
     base = tmp_path_factory.mktemp("chain")
-    root = write_synthetic_dataset(base / "data")
+    root = write_synthetic_dataset(base / "data", size=96, camera=CAMERA)
     runs = {}
     previous = ["--policy.type=slot_mpc", "--policy.push_to_hub=false", *tiny_cli_overrides()]
     for stage in ("savi", "dynamics", "policy"):
@@ -63,10 +66,25 @@ def test_final_checkpoint_acts_within_bounds(chained_runs):
         policy.config.planner = planner
         policy.reset()
         with torch.inference_mode():
-            action = policy.select_action(random_observation(batch=3))
+            action = policy.select_action(random_observation(batch=3, camera=CAMERA))
         assert action.shape == (3, 4)
         assert torch.isfinite(action).all()
         assert (action >= policy.config.action_low).all() and (action <= policy.config.action_high).all()
+
+
+def test_checkpoint_reads_its_camera_and_plans_on_480x480_frames(chained_runs):
+    policy = load(chained_runs["policy"])
+    assert policy.config.image_key == CAMERA  # chosen as the dataset's only camera, saved with the checkpoint
+    preprocessor, _ = make_pre_post_processors(
+        policy.config, pretrained_path=checkpoint(chained_runs["policy"])
+    )
+    generator = torch.Generator().manual_seed(0)
+    observation = {
+        key: torch.rand(1, 3, 480, 480, generator=generator) for key in (CAMERA, "observation.images.goal")
+    }
+    with torch.inference_mode():
+        action = policy.select_action(preprocessor(observation))
+    assert action.shape == (1, 4) and torch.isfinite(action).all()
 
 
 def test_stage_without_prerequisite_fails_clearly(tmp_path):
@@ -78,4 +96,4 @@ def test_stage_without_prerequisite_fails_clearly(tmp_path):
 def test_planning_with_an_untrained_stage_fails_clearly(chained_runs):
     policy = load(chained_runs["dynamics"])
     with pytest.raises(RuntimeError, match="needs trained policy weights"):
-        policy.select_action(random_observation())
+        policy.select_action(random_observation(camera=CAMERA))
