@@ -10,7 +10,7 @@ from torch import Tensor, nn
 
 from .checkpoint_weights import load_checkpoint
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
-from .goal_image import observed_images, timed_first_action
+from .goal_image import GoalPicture, observed_images, timed_first_action
 from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
 from .models.mask_supervision import matched_mask_nll
 from .planning import Planner, decode_predicted_latents
@@ -107,6 +107,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
         super().__init__(config)
         config.validate_features()
         self.config = config
+        self.goal_picture = GoalPicture(config)  # --policy.goal_image, read now
         self.scene = build_scene_model(config)
         io = {"slot_dim": self.scene.slot_dim, "action_dim": action_dim_of(config)}
         self.dynamics = ActionConditionedPredictor(**io, **transformer_sizes(config, "predictor"))
@@ -239,7 +240,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
                 tuple(dict.fromkeys(needed)), f"Planning with planner '{self.config.planner}'"
             )
             self._require_finite_weights()
-        frame, goal = observed_images(batch, self.config)
+        frame, goal = observed_images(self.goal_picture(batch), self.config)
         self._slots = self.scene.encode_frame(frame, self._slots)
         if self._goal is None or not torch.equal(goal, self._goal):
             self._goal, self._goal_slots = goal.clone(), self.scene.encode_frame(goal)

@@ -76,8 +76,10 @@ def write_synthetic_dataset(
     seed: int = 0,
     with_image=True,
     with_action=True,
+    camera: str = "observation.image",
 ) -> Path:
-    """A small LeRobotDataset in the layout of `dataset_builders`: the agent square moves with the action."""
+    """A small LeRobotDataset in the layout of `dataset_builders` (its one camera under `camera`): the agent
+    square moves with the action."""
     features = {
         "observation.environment_state": {"dtype": "float32", "shape": (4,), "names": None},
         "next.reward": {"dtype": "float32", "shape": (1,), "names": None},
@@ -86,7 +88,7 @@ def write_synthetic_dataset(
     if with_action:
         features["action"] = {"dtype": "float32", "shape": (ACTION_DIM,), "names": None}
     if with_image:
-        features["observation.image"] = {
+        features[camera] = {
             "dtype": "image",
             "shape": (size, size, 3),
             "names": ["height", "width", "channels"],
@@ -104,7 +106,7 @@ def write_synthetic_dataset(
                 "task": "move the red square",
             }
             if with_image:
-                frame["observation.image"] = render(agent, obstacle, size)
+                frame[camera] = render(agent, obstacle, size)
             if with_action:
                 frame["action"] = action
             dataset.add_frame(frame)
@@ -150,9 +152,11 @@ def checkpoint(output_dir: Path) -> Path:
     return output_dir / "checkpoints" / "last" / "pretrained_model"
 
 
-def random_observation(batch: int = 2, size: int = IMAGE_SIZE, seed: int = 0) -> dict[str, torch.Tensor]:
+def random_observation(
+    batch: int = 2, size: int = IMAGE_SIZE, seed: int = 0, camera: str = "observation.image"
+) -> dict[str, torch.Tensor]:
     generator = torch.Generator().manual_seed(seed)
     return {
-        "observation.image": torch.rand(batch, 3, size, size, generator=generator),
+        camera: torch.rand(batch, 3, size, size, generator=generator),
         "observation.images.goal": torch.rand(batch, 3, size, size, generator=generator),
     }
