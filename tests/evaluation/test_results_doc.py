@@ -105,7 +105,9 @@ def test_decomposition_entries_give_a_table_of_scores_and_drift(tiny_checkpoint,
     row = next(line for line in text.splitlines() if line.startswith("| tiny savi |"))
     cells = [cell.strip() for cell in row.strip("|").split("|")]
     assert cells[1:3] == ["none (unsupervised)", "0 steps"]
-    assert all(0 <= float(cell) <= 1 for cell in cells[3:7])
+    fg_ari, mbo, fg_ari_tracked, mbo_tracked = map(float, cells[3:7])
+    assert -1 <= fg_ari <= 1 and -1 <= fg_ari_tracked <= 1  # ARI falls below 0 for worse than chance
+    assert 0 <= mbo <= 1 and 0 <= mbo_tracked <= 1
     assert int(cells[-1]) == EpisodeReader(metaworld_eval).length(0)
 
 
