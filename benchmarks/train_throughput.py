@@ -12,6 +12,7 @@ import time
 
 import torch
 from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot.utils.constants import OBS_IMAGE
 
 from lerobot_slotmpc import GCBCConfig, GCBCPolicy, SlotMPCConfig, SlotMPCPolicy
 
@@ -25,7 +26,7 @@ def make_policy(
         config = GCBCConfig(device=device, push_to_hub=False, **overrides)
     else:
         config = SlotMPCConfig(stage=name, device=device, push_to_hub=False, **overrides)
-    config.input_features = {config.image_key: PolicyFeature(FeatureType.VISUAL, (3, 64, 64))}
+    config.input_features = {OBS_IMAGE: PolicyFeature(FeatureType.VISUAL, (3, 64, 64))}
     config.output_features = {"action": PolicyFeature(FeatureType.ACTION, (action_dim,))}
     policy = (GCBCPolicy if name == "gcbc" else SlotMPCPolicy)(config).to(device).train()
     if name != "gcbc":
