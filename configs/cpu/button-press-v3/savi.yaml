@@ -11,8 +11,8 @@ policy:
   slot_mlp_dim: 128
   encoder_channels: 16
   encoder_layers: 3
-  # A 4.4x cheaper SAVi step (0.43 vs 1.87 s for 8 clips x 4 frames, 2-core Xeon without AVX512-BF16, one
-  # run): Slot Attention reads a 32x32 feature map and the decoder works at 32x32, then resizes bilinearly.
+  # A cheaper SAVi step (8 clips x 4 frames, 2-core Xeon without AVX512-BF16: 0.43 vs 1.87 s, and 3.0 vs
+  # 5.2 s beside a test suite): Slot Attention reads a 32x32 feature map, the decoder works at 32x32.
   encoder_downsample: 2
   decoder_resolution: 32
   decoder_channels: 16
