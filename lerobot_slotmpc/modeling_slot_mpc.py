@@ -1,6 +1,7 @@
 """The Slot-MPC LeRobot policy: staged training of SAVi, cOCVP and the policy prior; planning in select_action."""
 
 import logging
+from pathlib import Path
 
 import torch
 from huggingface_hub import ModelCard
@@ -129,6 +130,15 @@ class SlotMPCPolicy(PreTrainedPolicy):
 
     def get_optim_params(self):
         return self._stage_module(self.config.stage).parameters()
+
+    @classmethod
+    def from_trained(
+        cls, path: str | Path, stages: tuple[str, ...], purpose: str, device: str = "cpu"
+    ) -> "SlotMPCPolicy":
+        """A checkpoint loaded for evaluation (on `device`, eval mode) whose `stages` must be trained."""
+        policy = cls.from_pretrained(path).to(device).eval()
+        policy.require_trained(stages, purpose)
+        return policy
 
     def require_trained(self, stages: tuple[str, ...], purpose: str) -> None:
         """Raise a clear error if any of `stages` is not trained in this policy's weights (never trained, or

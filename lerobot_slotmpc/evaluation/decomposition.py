@@ -37,10 +37,7 @@ from dataset_builders.metadata import MASKS_KEY, load_mask_names
 
 from ..envs.simulators import BACKGROUND, TABLE
 from ..modeling_slot_mpc import SlotMPCPolicy
-from ..models.blocks import SceneModel
-from .trajectories import EpisodeReader
-
-_BATCH = 32  # frames encoded or decoded at once (the decoder works at full resolution per slot)
+from .trajectories import EncodedEpisodes, EpisodeReader, decoded
 
 
 def contingency(true_ids: Tensor, pred_masks: Tensor, num_ids: int) -> Tensor:
@@ -104,53 +101,23 @@ def mbo(true_ids: Tensor, pred_masks: Tensor, background_ids: Iterable[int]) -> 
     return ious[:, _foreground(num_ids, background_ids)].nanmean(1)
 
 
-@torch.no_grad()
-def slot_masks(scene: SceneModel, frames: Tensor, tracked: bool) -> Tensor:
-    """Decoded slot masks (T, K, H, W) of an episode's frames (T, 3, H, W), tracked or encoded afresh."""
-    if tracked:
-        slots, prev = [], None
-        for frame in frames:
-            prev = scene.encode_frame(frame[None], prev)
-            slots.append(prev)
-        slots = torch.cat(slots)
-    else:
-        slots = torch.cat([scene.encode_frame(chunk) for chunk in frames.split(_BATCH)])
-    return torch.cat([scene.decode(chunk).slot_masks[:, :, 0] for chunk in slots.split(_BATCH)])
-
-
 def _mean(values: Tensor) -> float | None:
     """Mean over frames, skipping frames where a score is undefined (None if it is undefined everywhere)."""
     mean = values.nanmean()
     return None if mean.isnan() else float(mean)
 
 
-def decomposition_metrics(
-    policy_or_scene_model: SlotMPCPolicy | SceneModel, dataset_root: str | Path, episodes: int | None = None
-) -> dict:
-    """FG-ARI, mBO and per-object IoU of a policy's scene model (or a bare scene model) on the first
-    `episodes` episodes (default: all) of a dataset with object masks; definitions in the module docstring."""
-    scene = getattr(policy_or_scene_model, "scene", policy_or_scene_model)
-    if not isinstance(scene, SceneModel):
-        raise TypeError(f"{type(policy_or_scene_model).__name__} has no scene model to measure")
-    reader = EpisodeReader(dataset_root)
-    config = getattr(policy_or_scene_model, "config", None)
-    if config is not None:
-        reader.require_image_size(config.image_size)
-    names = mask_names(reader)
-    count = reader.num_episodes if episodes is None else episodes
-    if not 0 < count <= reader.num_episodes:
-        raise ValueError(f"episodes must be in [1, {reader.num_episodes}] for {reader.root}, got {episodes}")
-    device = next(scene.parameters()).device
+def decomposition_metrics(episodes: EncodedEpisodes) -> dict:
+    """FG-ARI, mBO and per-object IoU of encoded episodes of a dataset with object masks, tracked and
+    afresh; definitions in the module docstring."""
+    names = mask_names(episodes.reader)
     tables: dict[str, list[Tensor]] = {"": [], "_tracked": []}
-    with torch.random.fork_rng():  # sampled slot initialisations draw the same slots on every run
-        torch.manual_seed(0)
-        for episode in range(count):
-            frames = reader.frames(episode).to(device)
-            true_ids = reader.column(episode, MASKS_KEY).to(device).reshape(len(frames), *frames.shape[-2:])
-            for suffix, tables_of in tables.items():
-                tables_of.append(
-                    contingency(true_ids, slot_masks(scene, frames, suffix == "_tracked"), len(names))
-                )
+    for episode in range(episodes.count):
+        slots = episodes.slots(episode)
+        true_ids = episodes.reader.column(episode, MASKS_KEY).to(episodes.device)  # (T, H, W)
+        for suffix, tables_of in tables.items():
+            masks = decoded(episodes.scene, slots["tracked" if suffix else "afresh"], "slot_masks")[:, :, 0]
+            tables_of.append(contingency(true_ids, masks, len(names)))
     variants = {"": [names.index(BACKGROUND)]}
     if TABLE in names:
         variants["_table_as_background"] = [names.index(BACKGROUND), names.index(TABLE)]
@@ -168,7 +135,7 @@ def decomposition_metrics(
             if not iou.isnan()
         }
     frames = sum(len(part) for part in tables[""])
-    return {**result, "frames": frames, "episodes": count, "background": [BACKGROUND]}
+    return {**result, "frames": frames, "episodes": episodes.count, "background": [BACKGROUND]}
 
 
 def mask_names(reader: EpisodeReader) -> list[str]:
@@ -212,9 +179,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--json", type=Path, help="also write the result to this JSON file")
     args = parser.parse_args(argv)
-    policy = SlotMPCPolicy.from_pretrained(args.policy_path).to(args.device).eval()
-    policy.require_trained(("savi",), "Measuring decomposition")
-    result = decomposition_metrics(policy, args.dataset_root, args.episodes)
+    policy = SlotMPCPolicy.from_trained(args.policy_path, ("savi",), "Measuring decomposition", args.device)
+    result = decomposition_metrics(EncodedEpisodes.of_policy(policy, args.dataset_root, args.episodes))
     print(format_result(result))
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))

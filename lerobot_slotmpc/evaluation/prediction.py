@@ -142,8 +142,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--json", type=Path, help="also write the result to this JSON file")
     args = parser.parse_args(argv)
-    policy = SlotMPCPolicy.from_pretrained(args.policy_path).to(args.device).eval()
-    policy.require_trained(("savi", "dynamics"), "Measuring prediction quality")
+    policy = SlotMPCPolicy.from_trained(
+        args.policy_path, ("savi", "dynamics"), "Measuring prediction quality", args.device
+    )
     result = evaluate(
         policy,
         EpisodeReader(args.dataset_root, policy.config.image_key),

@@ -49,7 +49,7 @@ from .figures import rollout_comparison, save_png, slot_decomposition, success_b
 from .prediction import predict_clip, psnr, ssim
 from .report import format_table, rows
 from .tracking import tracking_drift
-from .trajectories import EpisodeReader, episode_metadata
+from .trajectories import EncodedEpisodes, EpisodeReader, episode_metadata
 
 ROW_KEYS = ("label", "eval_dir", "train_commands", "hardware", "training_time")
 FIGURE_KEYS = ("label", "checkpoint", "dataset_root")
@@ -167,8 +167,9 @@ def figure_section(entry: dict, base: Path, out: Path) -> str:
 
 
 def draw_figure(entry: dict, base: Path, out: Path) -> str:
-    policy = SlotMPCPolicy.from_pretrained(base / entry["checkpoint"]).to("cpu").eval()
-    policy.require_trained(("savi", "dynamics"), "Drawing slot decompositions and predicted rollouts")
+    policy = SlotMPCPolicy.from_trained(
+        base / entry["checkpoint"], ("savi", "dynamics"), "Drawing slot decompositions and predicted rollouts"
+    )
     reader = EpisodeReader(base / entry["dataset_root"], policy.config.image_key)
     episode = entry["episode"]
     if not 0 <= episode < reader.num_episodes:
@@ -204,11 +205,9 @@ def score(value: float | None) -> str:
 
 def decomposition_row(entry: dict, base: Path) -> str:
     """One table row: FG-ARI and mBO afresh and tracked, and the tracked slots' drift over the episodes."""
-    policy = SlotMPCPolicy.from_pretrained(base / entry["checkpoint"]).to("cpu").eval()
-    policy.require_trained(("savi",), "Measuring slot decomposition")
-    root, episodes = base / entry["dataset_root"], entry.get("episodes")
-    scores = decomposition_metrics(policy, root, episodes)
-    drift = tracking_drift(policy, root, episodes)
+    policy = SlotMPCPolicy.from_trained(base / entry["checkpoint"], ("savi",), "Measuring slot decomposition")
+    episodes = EncodedEpisodes.of_policy(policy, base / entry["dataset_root"], entry.get("episodes"))
+    scores, drift = decomposition_metrics(episodes), tracking_drift(episodes)
     cells = [
         entry["label"],
         entry["lever"],

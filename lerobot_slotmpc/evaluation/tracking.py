@@ -17,48 +17,39 @@ from torch import Tensor
 
 from ..modeling_slot_mpc import SlotMPCPolicy
 from ..models.blocks import SceneModel
-from .trajectories import EpisodeReader
+from .trajectories import EncodedEpisodes, decoded
 
 FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
-_BATCH = 32  # frames encoded or decoded at once
 
 
 @torch.no_grad()
 def slot_norms_and_errors(scene: SceneModel, slots: Tensor, frames: Tensor) -> tuple[Tensor, Tensor]:
     """Mean slot norm (T,) and reconstruction error (T,) of slots (T, N, D) decoded against frames (T, 3, H, W)."""
-    images = torch.cat([scene.decode(chunk).image for chunk in slots.split(_BATCH)])
+    images = decoded(scene, slots, "image")
     return slots.norm(dim=-1).mean(-1), (images - frames).pow(2).flatten(1).mean(-1)
 
 
-@torch.no_grad()
-def episode_drift(scene: SceneModel, frames: Tensor) -> dict[str, Tensor]:
-    """Per step (T,) of one episode: slot norm and reconstruction error, tracked and encoded afresh."""
-    tracked = scene.encode_video(frames[None])[0]
-    afresh = torch.cat([scene.encode_frame(chunk) for chunk in frames.split(_BATCH)])
+def episode_drift(scene: SceneModel, frames: Tensor, slots: dict[str, Tensor]) -> dict[str, Tensor]:
+    """Per step (T,) of one episode: slot norm and reconstruction error of its slots, tracked and afresh."""
     result = {}
-    for name, slots in (("tracked", tracked), ("afresh", afresh)):
-        result[f"slot_norm_{name}"], result[f"error_{name}"] = slot_norms_and_errors(scene, slots, frames)
+    for name in ("tracked", "afresh"):
+        result[f"slot_norm_{name}"], result[f"error_{name}"] = slot_norms_and_errors(
+            scene, slots[name], frames
+        )
     return result
 
 
-def tracking_drift(policy: SlotMPCPolicy, dataset_root, episodes: int | None = None) -> dict:
-    """`episode_drift` of the first `episodes` episodes (default: all), at `FRACTIONS` of each episode."""
-    reader = EpisodeReader(dataset_root, policy.config.image_key)
-    reader.require_image_size(policy.config.image_size)
-    count = reader.num_episodes if episodes is None else episodes
-    if not 0 < count <= reader.num_episodes:
-        raise ValueError(f"episodes must be in [1, {reader.num_episodes}] for {reader.root}, got {episodes}")
+def tracking_drift(episodes: EncodedEpisodes) -> dict:
+    """`episode_drift` of encoded episodes at `FRACTIONS` of each episode, averaged over the episodes."""
     sums: dict[str, Tensor] = {}
-    with torch.random.fork_rng():  # sampled slot initialisations draw the same slots on every run
-        torch.manual_seed(0)
-        for episode in range(count):
-            per_step = episode_drift(policy.scene, reader.frames(episode))
-            last = len(next(iter(per_step.values()))) - 1
-            steps = [round(fraction * last) for fraction in FRACTIONS]
-            for name, values in per_step.items():
-                sums[name] = sums.get(name, 0) + values[steps]
-    result = {name: [round(float(v) / count, 4) for v in total] for name, total in sums.items()}
-    return {"fractions": list(FRACTIONS), **result, "episodes": count}
+    for episode in range(episodes.count):
+        frames = episodes.frames(episode)
+        per_step = episode_drift(episodes.scene, frames, episodes.slots(episode))
+        steps = [round(fraction * (len(frames) - 1)) for fraction in FRACTIONS]
+        for name, values in per_step.items():
+            sums[name] = sums.get(name, 0) + values[steps]
+    result = {name: [round(float(v) / episodes.count, 4) for v in total] for name, total in sums.items()}
+    return {"fractions": list(FRACTIONS), **result, "episodes": episodes.count}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -67,9 +58,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--dataset-root", required=True, help="a local LeRobotDataset of whole episodes")
     parser.add_argument("--episodes", type=int, default=None, help="first N episodes (default: all)")
     args = parser.parse_args(argv)
-    policy = SlotMPCPolicy.from_pretrained(args.policy_path).to("cpu").eval()
-    policy.require_trained(("savi",), "Measuring slot tracking")
-    print(json.dumps(tracking_drift(policy, args.dataset_root, args.episodes)))
+    policy = SlotMPCPolicy.from_trained(args.policy_path, ("savi",), "Measuring slot tracking")
+    print(json.dumps(tracking_drift(EncodedEpisodes.of_policy(policy, args.dataset_root, args.episodes))))
 
 
 if __name__ == "__main__":

@@ -11,6 +11,10 @@ from torch import Tensor
 
 from dataset_builders import load_episode_metadata
 
+from ..models.blocks import SceneModel
+
+_BATCH = 32  # frames encoded or decoded at once (the decoder works at full resolution per slot)
+
 
 class EpisodeReader:
     """Whole episodes of a local LeRobotDataset: frames as float (T, 3, H, W) in [0, 1], actions (T, A)."""
@@ -61,6 +65,55 @@ class EpisodeReader:
 
     def actions(self, episode: int) -> Tensor:
         return self.column(episode, ACTION)
+
+
+class EncodedEpisodes:
+    """The first `episodes` episodes of a dataset (default: all) with their slots from a scene model, both
+    tracked through each episode as `select_action` tracks them and encoded afresh frame by frame.
+
+    Each episode is encoded once, under a fixed seed per episode, so sampled slot initialisations give the
+    same slots on every run and every measurement of the same episodes sees the same slots.
+    """
+
+    def __init__(self, scene: SceneModel, reader: EpisodeReader, episodes: int | None = None):
+        count = reader.num_episodes if episodes is None else episodes
+        if not 0 < count <= reader.num_episodes:
+            raise ValueError(
+                f"episodes must be in [1, {reader.num_episodes}] for {reader.root}, got {episodes}"
+            )
+        self.scene, self.reader, self.count = scene, reader, count
+        self.device = next(scene.parameters()).device
+        self._slots: dict[int, dict[str, Tensor]] = {}
+
+    @classmethod
+    def of_policy(cls, policy, root: str | Path, episodes: int | None = None) -> "EncodedEpisodes":
+        """A policy's scene model on its own camera feature of the dataset at `root`, which must have the
+        checkpoint's image size."""
+        reader = EpisodeReader(root, policy.config.image_key)
+        reader.require_image_size(policy.config.image_size)
+        return cls(policy.scene, reader, episodes)
+
+    def frames(self, episode: int) -> Tensor:
+        return self.reader.frames(episode).to(self.device)
+
+    @torch.no_grad()
+    def slots(self, episode: int) -> dict[str, Tensor]:
+        """Slots (T, N, D) of one episode: {"tracked": ..., "afresh": ...}."""
+        if episode not in self._slots:
+            frames = self.frames(episode)
+            with torch.random.fork_rng():
+                torch.manual_seed(episode)
+                self._slots[episode] = {
+                    "tracked": self.scene.encode_video(frames[None])[0],
+                    "afresh": torch.cat([self.scene.encode_frame(chunk) for chunk in frames.split(_BATCH)]),
+                }
+        return self._slots[episode]
+
+
+@torch.no_grad()
+def decoded(scene: SceneModel, slots: Tensor, field: str) -> Tensor:
+    """One field of the decoding of slots (T, N, D), e.g. "image" (T, 3, H, W), decoded in chunks."""
+    return torch.cat([getattr(scene.decode(chunk), field) for chunk in slots.split(_BATCH)])
 
 
 def episode_metadata(root: Path) -> list[dict] | None:

@@ -7,7 +7,7 @@ import torch
 import torch.nn.functional as F  # noqa: N812
 
 from lerobot_slotmpc.evaluation.decomposition import decomposition_metrics, fg_ari, main, mbo
-from lerobot_slotmpc.evaluation.trajectories import EpisodeReader
+from lerobot_slotmpc.evaluation.trajectories import EncodedEpisodes, EpisodeReader
 from tests.policy.helpers import trained_policy, write_synthetic_dataset
 
 
@@ -58,7 +58,7 @@ def test_uniform_masks_score_chance_and_only_foreground_pixels_count():
 def test_a_dataset_without_masks_names_the_builder_flag(tmp_path):
     root = write_synthetic_dataset(tmp_path / "data", episodes=1, length=3)
     with pytest.raises(ValueError, match=r"has no object masks .*rebuild it with .*--masks"):
-        decomposition_metrics(trained_policy(), root)
+        decomposition_metrics(EncodedEpisodes.of_policy(trained_policy(), root))
 
 
 def test_cli_measures_a_checkpoint_on_a_masked_eval_split(metaworld_eval, tiny_checkpoint, capsys):

@@ -5,13 +5,17 @@ import json
 import torch
 
 from lerobot_slotmpc.evaluation.tracking import FRACTIONS, episode_drift, main
-from tests.policy.helpers import trained_policy
+from lerobot_slotmpc.evaluation.trajectories import EncodedEpisodes
+from tests.policy.helpers import trained_policy, write_synthetic_dataset
 
 
-def test_first_frame_is_the_same_tracked_and_afresh_and_later_frames_differ():
+def test_first_frame_is_the_same_tracked_and_afresh_and_later_frames_differ(tmp_path):
     torch.manual_seed(0)
-    drift = episode_drift(trained_policy().scene, torch.rand(5, 3, 64, 64))
-    assert all(values.shape == (5,) for values in drift.values())
+    root = write_synthetic_dataset(tmp_path / "data", episodes=1, length=5)
+    episodes = EncodedEpisodes.of_policy(trained_policy(), root)
+    frames = episodes.frames(0)
+    drift = episode_drift(episodes.scene, frames, episodes.slots(0))
+    assert all(values.shape == (len(frames),) for values in drift.values())
     torch.testing.assert_close(drift["slot_norm_tracked"][0], drift["slot_norm_afresh"][0])
     torch.testing.assert_close(drift["error_tracked"][0], drift["error_afresh"][0])
     assert not torch.allclose(drift["slot_norm_tracked"][1:], drift["slot_norm_afresh"][1:])
