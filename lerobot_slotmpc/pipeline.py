@@ -30,6 +30,7 @@ import yaml
 
 from .configuration_slot_mpc import STAGES
 from .envs import TASKS
+from .evaluation import decomposition as decomposition_metric, report
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -282,13 +283,12 @@ def main(argv: list[str] | None = None) -> None:
     run("results page", [*results_doc, "--out", str(job.out / "docs")], None, job.logs)  # rows may change
     page = job.out / "docs" / "results.md"
     print(f"\nSlot-MPC on {job.task}, {time.perf_counter() - start:.0f} s in all; page: {page}\n")
-    report = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.report"]
-    subprocess.run([*report, *(f"{row}={job.out / 'eval' / row}" for row in selected)], check=True, cwd=REPO)
+    report.main([f"{row}={job.out / 'eval' / row}" for row in selected])
     for entry in decomposition:
         print(f"\nSlot decomposition of {entry['checkpoint']} on the evaluation episodes:", flush=True)
-        scores = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.decomposition"]
-        scores += [f"--policy-path={entry['checkpoint']}", f"--dataset-root={entry['dataset_root']}"]
-        subprocess.run(scores, check=True, cwd=REPO)
+        decomposition_metric.main(
+            [f"--policy-path={entry['checkpoint']}", f"--dataset-root={entry['dataset_root']}"]
+        )
 
 
 if __name__ == "__main__":

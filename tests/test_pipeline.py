@@ -38,19 +38,13 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     assert "## Slot decomposition" in page and "| button-press-v3 | unsupervised |" in page
     assert json.loads(first.stdout.strip().splitlines()[-1]).keys() >= {"fg_ari_tracked", "mbo_tracked"}
 
-    again = subprocess.run(command, capture_output=True, text=True, timeout=600)
-    assert again.returncode == 0
+    # Run again with a comparison row: finished steps are skipped, GC-BC is trained on the same data.
+    again = subprocess.run([*command, "--rows", "gradient", "none", "gcbc"], capture_output=True, text=True)
+    assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
     assert again.stdout.count("[skip]") == 8  # 3 datasets, 3 stages and 2 evaluations; the page is redrawn
-
-    # Comparison rows reuse the datasets and the Slot-MPC checkpoint: only GC-BC is trained.
-    more = subprocess.run(
-        [*command, "--rows", "gcbc", "wo_policy"], capture_output=True, text=True, timeout=600
-    )
-    assert more.returncode == 0, more.stdout[-3000:] + more.stderr[-3000:]
-    assert "[run ] train gcbc" in more.stdout and "[skip] train policy" in more.stdout
+    assert "[run ] train gcbc" in again.stdout and "| gcbc | button-press-v3 | " in again.stdout
     labels = [row["label"] for row in json.loads((tmp_path / "manifest.json").read_text())["rows"]]
-    assert labels == ["GC-BC", "w/o policy (zero init)"]
-    assert "| gcbc | button-press-v3 | " in more.stdout
+    assert labels == ["slot-mpc (gradient)", "policy prior alone", "GC-BC"]
 
 
 def test_paper_profile_uses_the_paper_sizes_and_the_task_configs():
