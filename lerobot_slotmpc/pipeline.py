@@ -6,7 +6,8 @@ Wilson intervals and the planning time per step, and writes a results page (docs
 `--rows all` adds the paper's comparison rows on the same data and evaluation episodes: w/o policy, MPPI,
 the non-object-centric auto-encoder ablation and GC-BC.
 
-- `--profile cpu` (default; configs/cpu/, button-press-v3): the README's main job, `make demo`.
+- `--profile cpu` (default; configs/cpu/<task>/): sized for a 2-core CPU; on button-press-v3 (the default
+  task) it is the README's main job, `make demo`.
 - `--profile paper` (configs/<task>/): the paper's dataset sizes and training lengths, for a GPU, e.g.
   `python -m lerobot_slotmpc.pipeline --profile paper --task stack --rows all`.
 
@@ -73,10 +74,14 @@ class Sizes:
     gcbc_steps: int | None
 
 
-# The main job on a 2-core CPU (the expert solves button-press in about 70 steps), and the paper's sizes
-# (Meta-World: 9000 random, 200 expert and 50 evaluation episodes; robosuite: 1800 expert demonstrations).
+# A 2-core CPU (the expert solves button-press in about 70 steps; robosuite episodes run to the task's
+# limit, 300 steps for stack and 400 for square_d1), and the paper's sizes (Meta-World: 9000 random, 200
+# expert and 50 evaluation episodes; robosuite: 1800 expert demonstrations).
 PROFILES = {
-    "cpu": {"metaworld": Sizes(60, 20, 10, 150, 400, 250, 300, 1000)},
+    "cpu": {
+        "metaworld": Sizes(60, 20, 10, 150, 400, 250, 300, 1000),
+        "robosuite": Sizes(60, 20, 10, None, 400, 250, 300, 1000),
+    },
     "paper": {
         "metaworld": Sizes(9000, 200, 50, None, None, None, None, None),
         "robosuite": Sizes(9000, 1800, 50, None, None, None, None, None),
@@ -234,10 +239,10 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
     args = parser.parse_args(argv)
     suite = next(suite for suite, tasks in TASKS.items() if args.task in tasks)
     configs = REPO / "configs" / ("cpu" if args.profile == "cpu" else "") / args.task
-    if not configs.is_dir() or suite not in PROFILES[args.profile]:
+    if not configs.is_dir():
         parser.error(
             f"the {args.profile} profile has no configs for {args.task} ({configs} not found; run from a "
-            "lerobot-slotmpc checkout). The cpu profile covers button-press-v3; use --profile paper otherwise."
+            "lerobot-slotmpc checkout)."
         )
     overrides = {size.name: getattr(args, size.name) for size in fields(Sizes)}
     sizes = replace(PROFILES[args.profile][suite], **{k: v for k, v in overrides.items() if v is not None})

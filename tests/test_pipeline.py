@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from lerobot_slotmpc import pipeline
 from lerobot_slotmpc.pipeline import REPO, ROWS, parse_job
 
 TINY_JOB = {
@@ -55,7 +56,12 @@ def test_paper_profile_uses_the_paper_sizes_and_the_task_configs():
     assert rows == list(ROWS)
 
 
-def test_cpu_profile_without_configs_for_the_task_is_a_clear_error(capsys):
+def test_every_task_has_cpu_configs_and_a_missing_config_folder_is_a_clear_error(
+    monkeypatch, capsys, tmp_path
+):
+    job, _ = parse_job(["--task", "square_d1"])
+    assert (job.suite, job.configs.relative_to(REPO)) == ("robosuite", Path("configs/cpu/square_d1"))
+    monkeypatch.setattr(pipeline, "REPO", tmp_path)  # as if installed without the repository's configs
     with pytest.raises(SystemExit):
         parse_job(["--task", "stack"])
     assert "the cpu profile has no configs for stack" in capsys.readouterr().err

@@ -1,0 +1,41 @@
+# Stage 1 of the `cpu` profile on lever-pull-v3: a model sized for a 2-core machine without a GPU.
+# Later stages inherit these sizes from the checkpoint. lerobot-train --config_path=configs/cpu/lever-pull-v3/savi.yaml
+dataset:
+  repo_id: local/lever-pull-v3_random
+  root: data/lever-pull-v3/random
+policy:
+  type: slot_mpc
+  stage: savi
+  push_to_hub: false
+  slot_dim: 64
+  slot_mlp_dim: 128
+  encoder_channels: 16
+  encoder_layers: 3
+  # A cheaper SAVi step (8 clips x 4 frames, 2-core Xeon without AVX512-BF16: 0.43 vs 1.87 s, and 3.0 vs
+  # 5.2 s beside a test suite): Slot Attention reads a 32x32 feature map, the decoder works at 32x32.
+  encoder_downsample: 2
+  decoder_resolution: 32
+  decoder_channels: 16
+  transition_mlp_dim: 256
+  predictor_token_dim: 128
+  predictor_layers: 2
+  predictor_heads: 4
+  predictor_head_dim: 32
+  predictor_mlp_dim: 512
+  policy_token_dim: 128
+  policy_layers: 2
+  policy_heads: 4
+  policy_head_dim: 32
+  policy_mlp_dim: 512
+  savi_frames: 4
+  savi_warmup_steps: 200
+  mppi_horizon: 8  # the dynamics is trained on 8-step rollouts here
+batch_size: 16
+num_workers: 2
+steps: 3000
+save_freq: 1000
+log_freq: 50
+output_dir: outputs/cpu/lever-pull-v3/savi
+job_name: cpu_lever-pull-v3_savi
+wandb:
+  enable: false

@@ -1,0 +1,16 @@
+# Stage 2 of the `cpu` profile on square_d1: cOCVP on random-exploration data, SAVi frozen.
+dataset:
+  repo_id: local/square_d1_random
+  root: data/square_d1/random
+policy:
+  path: outputs/cpu/square_d1/savi/checkpoints/last/pretrained_model
+  stage: dynamics
+batch_size: 16
+num_workers: 2
+steps: 2000
+save_freq: 1000
+log_freq: 50
+output_dir: outputs/cpu/square_d1/dynamics
+job_name: cpu_square_d1_dynamics
+wandb:
+  enable: false
