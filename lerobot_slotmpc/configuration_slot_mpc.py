@@ -17,6 +17,9 @@ PLANNERS = ("gradient", "mppi", "none")
 PLAN_INITS = ("policy", "zeros")
 OBJECTIVES = ("slot_l2", "slot_cosine", "mask_l2", "mask_iou")
 PLANNING_DTYPES = ("float32", "bfloat16")
+GRADIENT_OPTIMIZERS = ("sgd", "adam", "normalized")
+COST_REDUCTIONS = ("sum", "mean")
+MPPI_WEIGHTINGS = ("paper", "rescaled")
 
 
 @PreTrainedConfig.register_subclass("slot_mpc")
@@ -92,9 +95,15 @@ class SlotMPCConfig(GoalImageConfig):
     planner: str = "gradient"
     plan_init: str = "policy"  # the policy prior rolled out through the dynamics, or zeros
     objective: str = "slot_l2"
+    # The objective's reduction over matched slots and their features: "sum" (the paper's squared norm) or
+    # "mean" (the sum divided by the number of terms, so the cost scale does not grow with slot or mask size).
+    cost_reduction: str = "sum"
     gradient_horizon: int = 8
-    gradient_iterations: int = 3
-    gradient_step_size: float = 1e-3
+    gradient_iterations: int = 3  # 0: the initial plan unchanged
+    gradient_step_size: float = 1e-3  # the learning rate of every gradient_optimizer
+    # How each iteration steps the actions (then clipped to the bounds): "sgd", the paper's a <- a - lr g;
+    # "adam", Adam started afresh at every plan; "normalized", a <- a - lr g / |g|, |g| over each plan (H, A).
+    gradient_optimizer: str = "sgd"
     mppi_horizon: int = 15
     mppi_iterations: int = 5
     mppi_samples: int = 64
@@ -103,6 +112,10 @@ class SlotMPCConfig(GoalImageConfig):
     mppi_min_std: float = 0.05
     mppi_max_std: float = 2.0
     mppi_temperature: float = 1.0
+    # Elite weights: "paper", exp(-temperature J) of the raw cost J (the paper's, normalised as a softmax);
+    # "rescaled", the same after rescaling each plan's elite costs to [0, 1], so that the best elite weighs
+    # exp(temperature) times the worst whatever the cost scale.
+    mppi_weighting: str = "paper"
     # Precision of the dynamics and prior copies the planner rolls out ("bfloat16" cut planning time by a
     # quarter to 40% on a 2-core AVX512-BF16 CPU; slots, costs and actions stay float32).
     planning_dtype: str = "float32"
@@ -121,6 +134,9 @@ class SlotMPCConfig(GoalImageConfig):
                 ("planner", self.planner, PLANNERS),
                 ("plan_init", self.plan_init, PLAN_INITS),
                 ("objective", self.objective, OBJECTIVES),
+                ("cost_reduction", self.cost_reduction, COST_REDUCTIONS),
+                ("gradient_optimizer", self.gradient_optimizer, GRADIENT_OPTIMIZERS),
+                ("mppi_weighting", self.mppi_weighting, MPPI_WEIGHTINGS),
                 ("planning_dtype", self.planning_dtype, PLANNING_DTYPES),
             ):
                 require_choice(name, value, choices)
@@ -129,7 +145,9 @@ class SlotMPCConfig(GoalImageConfig):
                 raise ValueError(f"savi_mask_loss_weight must be >= 0, got {self.savi_mask_loss_weight}.")
 
     def _check_planner_sizes(self) -> None:
-        for name in ("gradient_iterations", "mppi_iterations", "gradient_horizon", "mppi_horizon"):
+        if self.gradient_iterations < 0:
+            raise ValueError(f"gradient_iterations must be at least 0, got {self.gradient_iterations}.")
+        for name in ("mppi_iterations", "gradient_horizon", "mppi_horizon"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}.")
         for name in ("mppi_elites", "mppi_policy_samples"):

@@ -1,12 +1,44 @@
-"""Gradient-based MPC: plain gradient descent on the actions through the differentiable dynamics."""
+"""Gradient-based MPC: gradient descent on the actions through the differentiable dynamics."""
 
 from collections.abc import Callable
+from typing import NamedTuple
 
 import torch
 from torch import Tensor
 
 from ..models import ActionConditionedPredictor
 from .rollout import rollout_feedback
+
+
+class InitialPlan(NamedTuple):
+    """The plan gradient MPC starts from, with its cost and the cost's gradient."""
+
+    actions: Tensor  # (B, H, A)
+    cost: Tensor  # (B,)
+    grad: Tensor  # (B, H, A), of each problem's cost with respect to its own actions
+
+
+def initial_plan(
+    dynamics: ActionConditionedPredictor,
+    cost: Callable[[Tensor], Tensor],
+    act: Callable[[Tensor], Tensor],
+    slots: Tensor,
+    horizon: int,
+) -> InitialPlan:
+    """Roll `act` out from `slots` (B, N, D) for `horizon` steps; cost the last slots and differentiate.
+
+    `cost` maps the last predicted slots (B, 1, N, D) to (B, 1). The B problems are independent, so their
+    costs are summed for one backward pass. Call in grad mode on tensors that are not inference tensors.
+    """
+    steps, last = rollout_feedback(dynamics, act, slots, horizon)
+    costs = cost(last[:, None])[:, 0]
+    grad = torch.stack(torch.autograd.grad(costs.sum(), steps), dim=1)
+    return InitialPlan(torch.stack(steps, dim=1).detach(), costs.detach(), grad)
+
+
+def normalized(grad: Tensor, eps: float = 1e-12) -> Tensor:
+    """Each problem's gradient (B, H, A) divided by its norm over (H, A); zero stays zero."""
+    return grad / grad.flatten(1).norm(dim=1).clamp_min(eps)[:, None, None]
 
 
 def descend(
@@ -16,14 +48,24 @@ def descend(
     *,
     iterations: int,
     step_size: float,
+    optimizer: str,
     clip: Callable[[Tensor], Tensor],
 ) -> Tensor:
-    """Take `iterations` steps a <- clip(a - step_size * grad) from a plan (B, H, A) and its gradient."""
+    """Take `iterations` clipped steps from a plan (B, H, A) and its gradient; 0 returns the plan unchanged.
+
+    `optimizer` "sgd": a <- a - step_size * g; "adam": Adam with learning rate `step_size`, its moments
+    started afresh here; "normalized": a <- a - step_size * g / |g|, the norm over each problem's plan.
+    Each step is followed by `clip`.
+    """
+    plan = actions.detach().clone()
+    steps = (torch.optim.Adam if optimizer == "adam" else torch.optim.SGD)([plan], lr=step_size)
     for i in range(iterations):
-        actions = clip(actions - step_size * grad)
+        plan.grad = normalized(grad) if optimizer == "normalized" else grad
+        steps.step()
+        plan.copy_(clip(plan))
         if i + 1 < iterations:
-            grad = grad_of(actions)
-    return actions
+            grad = grad_of(plan)
+    return plan
 
 
 def gradient_mpc(
@@ -35,13 +77,13 @@ def gradient_mpc(
     horizon: int,
     iterations: int,
     step_size: float,
+    optimizer: str,
     clip: Callable[[Tensor], Tensor],
 ) -> Tensor:
     """Optimise the plan of `act` rolled out from `slots` (B, N, D): the optimised actions (B, H, A).
 
-    `cost` maps the last predicted slots (B, 1, N, D) to (B, 1). The rollout of `act` is also the first
-    forward pass; each further iteration rolls the updated plan out again. Gradients are taken with respect
-    to the actions only; the B problems are independent, so their costs are summed. Call in grad mode on
+    The rollout of `act` (`initial_plan`) is also the first forward pass; each further iteration rolls the
+    updated plan out again. Gradients are taken with respect to the actions only. Call in grad mode on
     tensors that are not inference tensors.
     """
 
@@ -50,7 +92,13 @@ def gradient_mpc(
         (grad,) = torch.autograd.grad(cost(dynamics.rollout(slots, actions)[:, -1:]).sum(), actions)
         return grad
 
-    steps, last = rollout_feedback(dynamics, act, slots, horizon)
-    grad = torch.stack(torch.autograd.grad(cost(last[:, None]).sum(), steps), dim=1)
-    actions = torch.stack(steps, dim=1).detach()
-    return descend(actions, grad, grad_of, iterations=iterations, step_size=step_size, clip=clip)
+    start = initial_plan(dynamics, cost, act, slots, horizon)
+    return descend(
+        start.actions,
+        start.grad,
+        grad_of,
+        iterations=iterations,
+        step_size=step_size,
+        optimizer=optimizer,
+        clip=clip,
+    )

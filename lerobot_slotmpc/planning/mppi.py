@@ -8,12 +8,13 @@ from torch import Tensor
 
 
 class EliteRule(NamedTuple):
-    """How the Gaussian is refitted: to the `num_elites` best plans, MPPI-weighted, std clamped."""
+    """How the Gaussian is refitted: to the `num_elites` best plans, weighted by `elite_weights`, std clamped."""
 
     num_elites: int
     temperature: float
     min_std: float
     max_std: float
+    weighting: str  # "paper" or "rescaled", see `elite_weights`
 
 
 class Distribution(NamedTuple):
@@ -25,13 +26,16 @@ class Distribution(NamedTuple):
     weights: Tensor  # (B, K), sums to 1
 
 
-def elite_weights(costs: Tensor, temperature: float) -> Tensor:
+def elite_weights(costs: Tensor, temperature: float, weighting: str) -> Tensor:
     """MPPI weights exp(-temperature * c) of elite costs (B, K), normalised to sum to 1 per problem.
 
-    Each problem's costs are first rescaled to [0, 1] over its elites (best 0, worst 1): the objectives'
-    scales differ by orders of magnitude (a sum of squares over slot dimensions vs. an IoU), so with this
-    rescaling the temperature is the log-ratio of the best to the worst elite's weight, whatever the scale.
+    "paper": c is the raw cost (the paper's exp(-tau J), computed as a softmax, which subtracts the best
+    elite's cost first and so never overflows). "rescaled": each problem's costs are first rescaled to
+    [0, 1] over its elites (best 0, worst 1), so the temperature is the log-ratio of the best to the worst
+    elite's weight whatever the objective's scale (a sum of squares over slot dimensions vs. an IoU).
     """
+    if weighting == "paper":
+        return torch.softmax(-temperature * costs, dim=1)
     best = costs.min(dim=1, keepdim=True).values
     span = costs.max(dim=1, keepdim=True).values - best
     weights = torch.exp(-temperature * (costs - best) / span.clamp_min(1e-8))
@@ -42,7 +46,7 @@ def update(actions: Tensor, costs: Tensor, rule: EliteRule) -> Distribution:
     """Fit the Gaussian to the lowest-cost plans among actions (B, S, H, A) with costs (B, S)."""
     elite_costs, index = costs.topk(rule.num_elites, dim=1, largest=False)
     elites = torch.take_along_dim(actions, index[:, :, None, None], dim=1)
-    weights = elite_weights(elite_costs, rule.temperature)
+    weights = elite_weights(elite_costs, rule.temperature, rule.weighting)
     w = weights[:, :, None, None]
     mean = (w * elites).sum(dim=1)
     std = (w * (elites - mean[:, None]).pow(2)).sum(dim=1).sqrt()

@@ -10,23 +10,23 @@ from .matching import gather_matched, match_slots
 
 
 def squared_error(x: Tensor, target: Tensor) -> Tensor:
-    """Sum of squared differences over matched pairs (..., N, F) -> (...)."""
-    return (x - target).pow(2).sum((-2, -1))
+    """Squared differences of matched pairs (..., N, F), one term per slot and feature."""
+    return (x - target).pow(2)
 
 
 def cosine_distance(x: Tensor, target: Tensor) -> Tensor:
-    """Sum over matched pairs (..., N, F) of one minus their cosine similarity -> (...)."""
-    return (1 - F.cosine_similarity(x, target, dim=-1)).sum(-1)
+    """One minus the cosine similarity of matched pairs (..., N, F) -> (..., N), one term per slot."""
+    return 1 - F.cosine_similarity(x, target, dim=-1)
 
 
 def iou_distance(x: Tensor, target: Tensor, eps: float = 1e-6) -> Tensor:
-    """Sum over matched soft masks (..., N, P) in [0, 1] of one minus their intersection over union -> (...)."""
+    """One minus the intersection over union of matched soft masks (..., N, P) in [0, 1] -> (..., N)."""
     intersection = (x * target).sum(-1)
     union = (x + target - x * target).sum(-1)
-    return (1 - intersection / (union + eps)).sum(-1)
+    return 1 - intersection / (union + eps)
 
 
-# name -> (compare decoded slot masks instead of slots, distance between matched pairs)
+# name -> (compare decoded slot masks instead of slots, the terms of the distance between matched pairs)
 OBJECTIVES = {
     "slot_l2": (False, squared_error),
     "slot_cosine": (False, cosine_distance),
@@ -35,12 +35,15 @@ OBJECTIVES = {
 }
 
 
-def goal_cost(name: str, scene: SceneModel, goal_slots: Tensor) -> Callable[[Tensor], Tensor]:
+def goal_cost(
+    name: str, scene: SceneModel, goal_slots: Tensor, reduction: str = "sum"
+) -> Callable[[Tensor], Tensor]:
     """The planning cost toward `goal_slots` (B, N, D): predicted slots (B, S, N, D) -> (B, S), lower is better.
 
     Predicted slots are matched to the goal slots in slot space; the distance is then taken between matched
     slots ("slot_*") or between their decoded masks ("mask_*"), and is differentiable through the matched
-    pairs. The goal side is prepared once here.
+    pairs. Its terms (per slot and feature for the squared errors, per slot otherwise) are summed
+    (`reduction` "sum") or averaged ("mean"). The goal side is prepared once here.
     """
     on_masks, distance = OBJECTIVES[name]
 
@@ -52,6 +55,7 @@ def goal_cost(name: str, scene: SceneModel, goal_slots: Tensor) -> Callable[[Ten
 
     def cost(predicted: Tensor) -> Tensor:
         index = match_slots(predicted, goal)
-        return distance(features(predicted), gather_matched(goal_features, index))
+        terms = distance(features(predicted), gather_matched(goal_features, index)).flatten(2)
+        return terms.sum(-1) if reduction == "sum" else terms.mean(-1)
 
     return cost

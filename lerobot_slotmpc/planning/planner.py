@@ -1,7 +1,8 @@
 """The planner used by `select_action`: proposes an action sequence and optimises it toward the goal slots."""
 
 import copy
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import torch
 from lerobot.utils.constants import ACTION
@@ -9,10 +10,17 @@ from torch import Tensor
 
 from ..configuration_slot_mpc import SlotMPCConfig
 from ..models import ActionConditionedPredictor, SceneModel, SlotPolicy
-from .gradient import gradient_mpc
+from .gradient import InitialPlan, gradient_mpc, initial_plan
 from .mppi import EliteRule, mppi, shift
 from .objectives import goal_cost
 from .rollout import rollout_feedback
+
+
+@contextmanager
+def recording_autograd() -> Iterator[None]:
+    """Grad mode outside inference mode (lerobot-eval plans under it); differentiate copies of its inputs."""
+    with torch.inference_mode(False), torch.enable_grad():
+        yield
 
 
 class Planner:
@@ -73,6 +81,17 @@ class Planner:
     def action_dim(self) -> int:
         return self.config.output_features[ACTION].shape[0]
 
+    @property
+    def horizon(self) -> int:
+        """The number of actions `plan` returns."""
+        return {"gradient": self.config.gradient_horizon, "mppi": self.config.mppi_horizon, "none": 1}[
+            self.config.planner
+        ]
+
+    def goal_cost(self, goal_slots: Tensor) -> Callable[[Tensor], Tensor]:
+        """The configured objective toward goal slots (B, N, D): predicted slots (B, S, N, D) -> (B, S)."""
+        return goal_cost(self.config.objective, self.scene, goal_slots, self.config.cost_reduction)
+
     def initial_action(self, slots: Tensor) -> Tensor:
         """The initial plan's action (B, A) for slots (B, N, D): the policy prior's, or zeros."""
         if self.config.plan_init == "policy":
@@ -94,26 +113,33 @@ class Planner:
         lerobot-eval concatenates `last_predicted_latents`."""
         return self.dynamics.step(slots, actions[:, 0])[0][:, :, None]
 
+    def initial_plan(self, slots: Tensor, goal_slots: Tensor) -> InitialPlan:
+        """The initial plan rolled out over the planner's horizon (gradient MPC's starting point, the prior's
+        plan for MPPI), with its cost toward the goal slots and the cost's gradient."""
+        with recording_autograd():
+            cost = self.goal_cost(goal_slots.clone())
+            return initial_plan(self.dynamics, cost, self.initial_action, slots.clone(), self.horizon)
+
     def _plan_gradient(self, slots: Tensor, goal_slots: Tensor) -> Tensor:
         config = self.config
-        # lerobot-eval plans under inference mode: leave it, on copies that autograd may record.
-        with torch.inference_mode(False), torch.enable_grad():
+        with recording_autograd():
             slots, goal_slots = slots.clone(), goal_slots.clone()
             actions = gradient_mpc(
                 self.dynamics,
-                goal_cost(config.objective, self.scene, goal_slots),
+                self.goal_cost(goal_slots),
                 self.initial_action,
                 slots,
                 horizon=config.gradient_horizon,
                 iterations=config.gradient_iterations,
                 step_size=config.gradient_step_size,
+                optimizer=config.gradient_optimizer,
                 clip=self.clip,
             )
         return actions
 
     def _plan_mppi(self, slots: Tensor, goal_slots: Tensor) -> Tensor:
         config, batch = self.config, slots.shape[0]
-        cost = goal_cost(config.objective, self.scene, goal_slots)
+        cost = self.goal_cost(goal_slots)
 
         def plan_cost(plans: Tensor) -> Tensor:  # (B, S, H, A) -> (B, S)
             samples = plans.shape[1]
@@ -130,7 +156,11 @@ class Planner:
         noise = torch.randn(batch, config.mppi_iterations, num_samples, *mean.shape[1:], device=slots.device)
         race = torch.empty(batch, config.mppi_elites, device=slots.device).exponential_()
         rule = EliteRule(
-            config.mppi_elites, config.mppi_temperature, config.mppi_min_std, config.mppi_max_std
+            config.mppi_elites,
+            config.mppi_temperature,
+            config.mppi_min_std,
+            config.mppi_max_std,
+            config.mppi_weighting,
         )
         std = torch.full_like(mean, config.mppi_max_std)  # never warm-started: a wide search every step
         actions, self._prev_mean = mppi(

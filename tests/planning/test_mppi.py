@@ -14,7 +14,7 @@ from lerobot_slotmpc.planning.mppi import (
     update,
 )
 
-RULE = EliteRule(num_elites=2, temperature=1.0, min_std=0.05, max_std=2.0)
+RULE = EliteRule(num_elites=2, temperature=1.0, min_std=0.05, max_std=2.0, weighting="rescaled")
 
 
 def test_update_matches_a_direct_computation():
@@ -41,13 +41,30 @@ def test_update_clamps_the_std_and_keeps_problems_apart():
     torch.testing.assert_close(update(actions * 10, costs, RULE).std[1], torch.full((1, 1), RULE.max_std))
 
 
-def test_weights_do_not_depend_on_the_cost_scale():
+def test_rescaled_weights_do_not_depend_on_the_cost_scale():
     costs = torch.tensor([[2.0, 3.0, 7.0], [0.1, 0.1, 0.1]])
-    weights = elite_weights(costs, temperature=1.0)
-    torch.testing.assert_close(elite_weights(100 * costs + 5, temperature=1.0), weights)
+    weights = elite_weights(costs, temperature=1.0, weighting="rescaled")
+    torch.testing.assert_close(elite_weights(100 * costs + 5, temperature=1.0, weighting="rescaled"), weights)
     torch.testing.assert_close(weights.sum(1), torch.ones(2))
     torch.testing.assert_close(weights[1], torch.full((3,), 1 / 3))
     torch.testing.assert_close(weights[0, 0] / weights[0, 2], torch.tensor(math.e))
+
+
+def test_paper_weights_are_a_softmax_of_the_raw_costs():
+    costs = torch.tensor([[2.0, 3.0, 7.0], [400.0, 900.0, 901.0]])  # spans 5 and 501, not 1
+    for temperature in (1.0, 0.1):
+        weights = elite_weights(costs, temperature=temperature, weighting="paper")
+        direct = torch.exp(-temperature * costs.double())
+        torch.testing.assert_close(weights, (direct / direct.sum(1, keepdim=True)).float())
+        rescaled = elite_weights(costs, temperature=temperature, weighting="rescaled")
+        assert not torch.allclose(weights, rescaled, atol=1e-3)
+    span_one = torch.tensor([[3.0, 3.5, 4.0]])
+    torch.testing.assert_close(
+        elite_weights(span_one, 1.0, "paper"), elite_weights(span_one, 1.0, "rescaled")
+    )
+    # a common offset leaves them unchanged, and costs far beyond exp's range stay finite
+    torch.testing.assert_close(elite_weights(costs + 1e4, 1.0, "paper"), elite_weights(costs, 1.0, "paper"))
+    assert torch.isfinite(elite_weights(costs * 1e3, 1.0, "paper")).all()
 
 
 def test_shift_advances_the_mean_by_one_step():

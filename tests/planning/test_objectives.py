@@ -43,3 +43,16 @@ def test_slot_cost_is_differentiable_through_matched_pairs():
     predicted.requires_grad_()
     (grad,) = torch.autograd.grad(goal_cost("slot_l2", None, goal)(predicted).sum(), predicted)
     torch.testing.assert_close(grad, torch.full_like(predicted, 0.2))
+
+
+@pytest.mark.parametrize("name", list(OBJECTIVES))
+def test_mean_reduction_averages_the_terms_of_the_sum(make_policy, encode, name):
+    """Squared errors have one term per slot and feature (slot dims or mask pixels), the others one per slot."""
+    policy = make_policy(objective=name, cost_reduction="mean")
+    predicted, goal = encode(policy)
+    predicted = predicted[:, None] + 0.3 * torch.randn_like(predicted[:, None])
+    slots, features = goal.shape[1], {"slot_l2": goal.shape[2], "mask_l2": 64 * 64}.get(name, 1)
+    with torch.no_grad():
+        total = goal_cost(name, policy.scene, goal, "sum")(predicted)
+        mean = policy.planner.goal_cost(goal)(predicted)
+    torch.testing.assert_close(mean, total / (slots * features))

@@ -41,6 +41,26 @@ def test_gradient_mpc_lowers_the_objective_of_its_initial_plan(make_policy, enco
     assert (final_cost(policy, slots, goal, planned) < final_cost(policy, slots, goal, initial)).all()
 
 
+@pytest.mark.parametrize(("optimizer", "step_size"), [("sgd", 0.05), ("adam", 0.2), ("normalized", 0.5)])
+def test_each_gradient_optimizer_lowers_the_cost_of_the_initial_plan(
+    make_policy, encode, optimizer, step_size
+):
+    policy = make_policy(planner="gradient", gradient_optimizer=optimizer, gradient_step_size=step_size)
+    slots, goal = encode(policy)
+    initial = policy.planner.initial_plan(slots, goal)
+    planned = policy.planner.plan(slots, goal)
+    torch.testing.assert_close(initial.cost, final_cost(policy, slots, goal, initial.actions))
+    assert (final_cost(policy, slots, goal, planned) < 0.9 * initial.cost).all()
+
+
+def test_zero_gradient_iterations_return_the_initial_plan(make_policy, encode):
+    policy = make_policy(planner="gradient", gradient_iterations=0, gradient_step_size=0.5)
+    slots, goal = encode(policy)
+    initial = policy.planner.initial_plan(slots, goal)
+    assert initial.grad.abs().sum() > 0
+    torch.testing.assert_close(policy.planner.plan(slots, goal), initial.actions, rtol=0, atol=0)
+
+
 def test_rollout_feedback_reuses_a_lent_cache_without_changing_the_rollout(make_policy, encode):
     policy = make_policy()
     slots, _ = encode(policy)
@@ -64,10 +84,31 @@ def test_descend_takes_clipped_gradient_steps():
 
     actions = torch.zeros(1, 1, 2)
     planned = descend(
-        actions, grad_of(actions), grad_of, iterations=2, step_size=0.25, clip=lambda a: a.clamp(-1, 1)
+        actions,
+        grad_of(actions),
+        grad_of,
+        iterations=2,
+        step_size=0.25,
+        optimizer="sgd",
+        clip=lambda a: a.clamp(-1, 1),
     )
     # a1 = a0 - 0.5 (a0 - t) = (0.1, 1.5) -> clipped (0.1, 1.0); a2 = a1 - 0.5 (a1 - t) = (0.15, 2.0) -> (0.15, 1.0)
     torch.testing.assert_close(planned, torch.tensor([[[0.15, 1.0]]]))
+
+
+def test_adam_and_normalized_steps():
+    """First steps from a plan of two problems whose gradients differ in scale by 100."""
+    grad = torch.tensor([[[3.0, -4.0]], [[0.03, 0.04]]])
+    actions = torch.zeros(2, 1, 2)
+    steps = {
+        name: descend(
+            actions, grad, None, iterations=1, step_size=0.1, optimizer=name, clip=lambda a: a.clamp(-1, 1)
+        )
+        for name in ("adam", "normalized")
+    }
+    # Adam's first step is the step size against each gradient entry's sign; normalized steps have length 0.1
+    torch.testing.assert_close(steps["adam"], -0.1 * grad.sign())
+    torch.testing.assert_close(steps["normalized"], -0.1 * torch.tensor([[[0.6, -0.8]], [[0.6, 0.8]]]))
 
 
 @pytest.mark.parametrize("planning_dtype", ["float32", "bfloat16"])
@@ -113,9 +154,13 @@ def test_reset_refreshes_the_reduced_precision_copies(make_policy):
     )
 
 
-@pytest.mark.parametrize("planner", ["gradient", "none"])
-def test_deterministic_planners_plan_each_element_as_if_alone(make_policy, encode, planner):
-    policy = make_policy(planner=planner)
+@pytest.mark.parametrize(
+    ("planner", "optimizer"),
+    [("gradient", "sgd"), ("gradient", "adam"), ("gradient", "normalized"), ("none", "sgd")],
+)
+def test_deterministic_planners_plan_each_element_as_if_alone(make_policy, encode, planner, optimizer):
+    """Also: Adam's moments start afresh at every plan, and normalized steps use each problem's own norm."""
+    policy = make_policy(planner=planner, gradient_optimizer=optimizer, gradient_step_size=0.2)
     slots, goal = encode(policy, batch=3)
     batched = policy.planner.plan(slots, goal)
     for b in range(3):
@@ -136,6 +181,17 @@ def test_mppi_element_does_not_depend_on_the_others(make_policy, encode):
         policy.planner.reset()
     torch.testing.assert_close(plans[0][0], plans[1][0])
     assert not torch.allclose(plans[0][1], plans[1][1])
+
+
+def test_mppi_plans_with_the_configured_weighting(make_policy, encode):
+    means = {}
+    for weighting in ("paper", "rescaled"):
+        policy = make_policy(planner="mppi", mppi_weighting=weighting)
+        slots, goal = encode(policy)
+        torch.manual_seed(0)
+        policy.planner.plan(slots, goal)
+        means[weighting] = policy.planner._prev_mean
+    assert not torch.allclose(means["paper"], means["rescaled"])
 
 
 def test_reset_restarts_the_warm_start_and_the_slot_tracking(make_policy):

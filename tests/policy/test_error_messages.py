@@ -33,9 +33,9 @@ def test_config_validation_reaches_the_last_lines_whichever_way_the_config_is_bu
         message = "Unknown planner 'bogus': choose one of gradient, mppi, none."
     elif way == "--policy.path":
         SlotMPCConfig().save_pretrained(tmp_path / "checkpoint")
-        args = [f"--policy.path={tmp_path / 'checkpoint'}", "--policy.gradient_iterations=0"]
+        args = [f"--policy.path={tmp_path / 'checkpoint'}", "--policy.gradient_iterations=-1"]
         args.append("--dataset.repo_id=local/x")
-        message = "gradient_iterations must be at least 1, got 0."
+        message = "gradient_iterations must be at least 0, got -1."
     else:
         config = {"dataset": {"repo_id": "local/x"}, "policy": {"type": "slot_mpc", "mppi_elites": 100}}
         (tmp_path / "train.json").write_text(json.dumps(config))

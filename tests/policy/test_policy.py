@@ -114,6 +114,9 @@ def test_action_scaling_ignores_dataset_statistics():
         ("slot_init", "gaussian", "learned, sampled"),
         ("transition_norm", "sandwich", "pre, post"),
         ("planning_dtype", "float16", "float32, bfloat16"),
+        ("gradient_optimizer", "rmsprop", "sgd, adam, normalized"),
+        ("cost_reduction", "max", "sum, mean"),
+        ("mppi_weighting", "raw", "paper, rescaled"),
     ],
 )
 def test_unknown_choice_is_a_clear_error(field, value, choices):

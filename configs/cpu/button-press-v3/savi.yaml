@@ -30,6 +30,7 @@ policy:
   savi_frames: 4
   savi_warmup_steps: 200
   mppi_horizon: 8  # the dynamics is trained on 8-step rollouts here
+  mppi_weighting: rescaled  # as in the MPPI rows of docs/results.md, run before "paper" became the default
 batch_size: 16
 num_workers: 2
 steps: 3000
