@@ -137,9 +137,7 @@ def decomposition_metrics(
     if config is not None:
         reader.require_image_size(config.image_size)
     names = mask_names(reader)
-    count = reader.num_episodes if episodes is None else episodes
-    if not 0 < count <= reader.num_episodes:
-        raise ValueError(f"episodes must be in [1, {reader.num_episodes}] for {reader.root}, got {episodes}")
+    count = reader.first_episodes(episodes)
     device = next(scene.parameters()).device
     tables: dict[str, list[Tensor]] = {"": [], "_tracked": []}
     with torch.random.fork_rng():  # sampled slot initialisations draw the same slots on every run

@@ -45,9 +45,7 @@ def tracking_drift(policy: SlotMPCPolicy, dataset_root, episodes: int | None = N
     """`episode_drift` of the first `episodes` episodes (default: all), at `FRACTIONS` of each episode."""
     reader = EpisodeReader(dataset_root, policy.config.image_key)
     reader.require_image_size(policy.config.image_size)
-    count = reader.num_episodes if episodes is None else episodes
-    if not 0 < count <= reader.num_episodes:
-        raise ValueError(f"episodes must be in [1, {reader.num_episodes}] for {reader.root}, got {episodes}")
+    count = reader.first_episodes(episodes)
     sums: dict[str, Tensor] = {}
     with torch.random.fork_rng():  # sampled slot initialisations draw the same slots on every run
         torch.manual_seed(0)

@@ -34,6 +34,14 @@ class EpisodeReader:
     def num_episodes(self) -> int:
         return self.dataset.meta.total_episodes
 
+    def first_episodes(self, count: int | None) -> int:
+        """How many episodes a measurement of the first `count` (None: all) covers; a clear error if out of range."""
+        if count is None:
+            return self.num_episodes
+        if not 0 < count <= self.num_episodes:
+            raise ValueError(f"episodes must be in [1, {self.num_episodes}] for {self.root}, got {count}")
+        return count
+
     def length(self, episode: int) -> int:
         return self.dataset.meta.episodes[episode]["length"]
 

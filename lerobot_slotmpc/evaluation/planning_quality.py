@@ -1,0 +1,210 @@
+"""Does planning change the plan, and does the model predict a gain? The planner against its initial plan.
+
+    python -m lerobot_slotmpc.evaluation.planning_quality --policy-path CKPT --dataset-root ROOT [--episodes N]
+        [--steps-per-episode K] [--set FIELD=VALUE ...] [--compare FIELD=VALUE[,FIELD=VALUE ...] ...]
+
+The problems are held-out frames of recorded episodes (a validation or evaluation split): each episode's first
+frame and K-1 more steps spread evenly before its last frame, with the last frame as the goal, as in the
+`full` evaluation protocol. Slots are tracked through the episode up to the frame, as `select_action` tracks
+them, and the goal is encoded afresh. Each problem is planned alone (batch 1, MPPI without a warm start).
+
+A setting is the checkpoint's planner config with `--set` applied, then one `--compare` entry; without
+`--compare` it is the checkpoint's own. Per setting (any planner) it reports:
+
+- initial and planned cost: the median predicted goal cost, in the setting's objective and reduction, of the
+  initial plan (the prior's plan, or zeros with plan_init=zeros, rolled out over the planner's horizon; for
+  MPPI the prior's noise-free plan) and of the plan the planner returns;
+- reduction: the median over problems of 1 - planned / initial cost;
+- action change: the mean and max absolute change of the executed (first) action from the initial plan's;
+- gradient norm: the mean norm of the cost's gradient with respect to the initial plan (H, A);
+- ms per plan: the median time of one plan (not counting the measurements).
+
+One line per setting, then the result as one JSON object on the last line.
+"""
+
+import argparse
+import dataclasses
+import json
+import time
+from collections.abc import Iterable
+from pathlib import Path
+
+import torch
+from torch import Tensor
+
+from ..config_errors import ConfigError
+from ..configuration_slot_mpc import SlotMPCConfig
+from ..modeling_slot_mpc import SlotMPCPolicy
+from ..planning import Planner
+from .trajectories import EpisodeReader
+
+CONFIG_FIELDS = {field.name for field in dataclasses.fields(SlotMPCConfig)}
+
+
+def parse_settings(pairs: Iterable[str]) -> dict:
+    """`FIELD=VALUE` pairs -> config overrides; values are read as JSON (numbers, booleans) or else strings."""
+    settings = {}
+    for pair in pairs:
+        field, sep, value = pair.partition("=")
+        if not sep or field not in CONFIG_FIELDS:
+            raise ValueError(f"expected FIELD=VALUE with a slot_mpc config field as FIELD, got '{pair}'")
+        try:
+            settings[field] = json.loads(value)
+        except json.JSONDecodeError:
+            settings[field] = value
+    return settings
+
+
+def planner_with(policy: SlotMPCPolicy, settings: dict) -> Planner:
+    """A planner over the policy's models whose config is the policy's with `settings` (validated) applied."""
+    config = dataclasses.replace(policy.config, **settings)
+    return Planner(config, scene=policy.scene, dynamics=policy.dynamics, prior=policy.prior)
+
+
+def measure(planner: Planner, slots: Tensor, goal_slots: Tensor) -> dict[str, Tensor]:
+    """Plan each of B problems (slots and goal slots (B, N, D)) alone; per problem: the initial and planned
+    costs (B,), the executed action's absolute change (B, A), the initial plan's gradient norm (B,) and the
+    seconds the plan took (B,)."""
+    rows = []
+    for one, goal in zip(slots.split(1), goal_slots.split(1), strict=True):
+        planner.reset()
+        initial = planner.initial_plan(one, goal)
+        start = time.perf_counter()
+        planned = planner.plan(one, goal)
+        seconds = time.perf_counter() - start
+        with torch.no_grad():
+            cost = planner.goal_cost(goal)(planner.dynamics.rollout(one, planned)[:, -1:])[:, 0]
+        rows.append(
+            {
+                "initial_cost": initial.cost,
+                "planned_cost": cost,
+                "action_change": (planned[:, 0] - initial.actions[:, 0]).abs(),
+                "gradient_norm": initial.grad.flatten(1).norm(dim=1),
+                "seconds": torch.tensor([seconds]),
+            }
+        )
+    return {key: torch.cat([row[key] for row in rows]) for key in rows[0]}
+
+
+def summarize(measures: dict[str, Tensor]) -> dict[str, float]:
+    """The reported numbers (module docstring) of `measure`'s per-problem values."""
+    reduction = 1 - measures["planned_cost"] / measures["initial_cost"]
+    median = lambda values: values.quantile(0.5).item()  # noqa: E731 (the mean of the middle two if even)
+    return {
+        "initial_cost": median(measures["initial_cost"]),
+        "planned_cost": median(measures["planned_cost"]),
+        "median_reduction": median(reduction),
+        "action_change_mean": measures["action_change"].mean().item(),
+        "action_change_max": measures["action_change"].max().item(),
+        "gradient_norm_mean": measures["gradient_norm"].mean().item(),
+        "ms_per_plan": median(measures["seconds"]) * 1000,
+    }
+
+
+def problem_steps(length: int, count: int) -> list[int]:
+    """`count` steps spread evenly from 0 to before the last of `length` frames (fewer in short episodes)."""
+    if length < 2:
+        raise ValueError(f"an episode of {length} frame(s) has no step before its goal frame")
+    return sorted({i * (length - 1) // count for i in range(count)})
+
+
+@torch.no_grad()
+def held_out_problems(
+    policy: SlotMPCPolicy, reader: EpisodeReader, episodes: int, steps_per_episode: int
+) -> tuple[Tensor, Tensor, list[list[int]]]:
+    """Tracked slots (P, N, D) and goal slots (P, N, D) of the problems, and the steps taken per episode."""
+    device = next(policy.parameters()).device
+    slots, goals, steps_taken = [], [], []
+    for episode in range(episodes):
+        frames = reader.frames(episode).to(device)
+        steps = problem_steps(len(frames), steps_per_episode)
+        tracked = policy.scene.encode_video(frames[None, : steps[-1] + 1])[0]
+        slots.append(tracked[steps])
+        goals.append(policy.scene.encode_frame(frames[-1:]).expand(len(steps), -1, -1))
+        steps_taken.append(steps)
+    return torch.cat(slots), torch.cat(goals), steps_taken
+
+
+def planning_quality(
+    policy: SlotMPCPolicy,
+    dataset_root: str | Path,
+    settings: list[dict],
+    episodes: int | None = None,
+    steps_per_episode: int = 4,
+) -> dict:
+    """`summarize(measure(...))` of each planner setting (config overrides) on the same held-out problems."""
+    reader = EpisodeReader(dataset_root, policy.config.image_key)
+    reader.require_image_size(policy.config.image_size)
+    count = reader.first_episodes(episodes)
+    if steps_per_episode < 1:
+        raise ValueError(f"steps_per_episode must be at least 1, got {steps_per_episode}")
+    planners = [planner_with(policy, setting) for setting in settings]  # invalid settings fail first
+    for setting, planner in zip(settings, planners, strict=True):
+        needed = ("savi", "dynamics", "policy") if planner.uses_prior else ("savi", "dynamics")
+        policy.require_trained(needed, f"Planning with {setting or 'the checkpoint settings'}")
+    results = []
+    with torch.random.fork_rng():  # the same slot initialisations and MPPI draws on every run
+        torch.manual_seed(0)
+        slots, goals, steps = held_out_problems(policy, reader, count, steps_per_episode)
+        for setting, planner in zip(settings, planners, strict=True):
+            torch.manual_seed(0)
+            measures = measure(planner, slots, goals)
+            results.append({"setting": setting, "planner": planner.config.planner, **summarize(measures)})
+    return {"problems": len(slots), "episodes": count, "steps": steps, "settings": results}
+
+
+def format_setting(result: dict) -> str:
+    """One human-readable line of a setting's numbers."""
+    label = " ".join(f"{k}={v}" for k, v in result["setting"].items()) or "checkpoint settings"
+    return (
+        f"{label} [{result['planner']}]: cost {result['initial_cost']:.4g} -> {result['planned_cost']:.4g} "
+        f"(median reduction {100 * result['median_reduction']:.1f}%), first action change mean "
+        f"{result['action_change_mean']:.4f} max {result['action_change_max']:.4f}, gradient norm "
+        f"{result['gradient_norm_mean']:.4g}, {result['ms_per_plan']:.1f} ms per plan"
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__,
+    )
+    parser.add_argument(
+        "--policy-path", required=True, help="a slot_mpc checkpoint (pretrained_model folder)"
+    )
+    parser.add_argument("--dataset-root", required=True, help="a local LeRobotDataset of held-out episodes")
+    parser.add_argument("--episodes", type=int, help="use the first N episodes (default: all)")
+    parser.add_argument("--steps-per-episode", type=int, default=4, help="problems per episode (default: 4)")
+    parser.add_argument(
+        "--set", nargs="+", default=[], metavar="FIELD=VALUE", help="planner settings for every setting"
+    )
+    parser.add_argument(
+        "--compare",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE[,FIELD=VALUE...]",
+        help="one setting to report (repeat for more); default: the checkpoint's own",
+    )
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--threads", type=int, help="torch.set_num_threads (default: torch's)")
+    args = parser.parse_args(argv)
+    try:
+        common = parse_settings(args.set)
+        settings = [{**common, **parse_settings(entry.split(","))} for entry in args.compare] or [common]
+    except ValueError as error:
+        parser.error(str(error))
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    policy = SlotMPCPolicy.from_pretrained(args.policy_path).to(args.device).eval()
+    try:
+        result = planning_quality(policy, args.dataset_root, settings, args.episodes, args.steps_per_episode)
+    except ConfigError as error:
+        parser.error(str(error))
+    for setting in result["settings"]:
+        print(format_setting(setting))
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,89 @@
+"""Planning diagnostics: the planner's predicted gain over its initial plan, per setting, and the CLI."""
+
+import json
+
+import pytest
+import torch
+
+from lerobot_slotmpc.config_errors import ConfigError
+from lerobot_slotmpc.evaluation.planning_quality import (
+    main,
+    measure,
+    planner_with,
+    planning_quality,
+    summarize,
+)
+from tests.policy.helpers import random_observation, trained_policy, write_synthetic_dataset
+
+
+@pytest.fixture
+def problems():
+    """A tiny policy and the slots and goal slots (3, N, D) of random frames."""
+    torch.manual_seed(0)
+    policy = trained_policy()
+    observation = random_observation(3)
+    with torch.no_grad():
+        slots, goals = (policy.scene.encode_frame(observation[key]) for key in observation)
+    return policy, slots, goals
+
+
+def test_zero_iterations_change_nothing_and_adam_lowers_the_cost(problems):
+    policy, slots, goals = problems
+    still = summarize(measure(planner_with(policy, {"gradient_iterations": 0}), slots, goals))
+    assert still["action_change_max"] == 0
+    assert abs(still["median_reduction"]) < 1e-5 and still["gradient_norm_mean"] > 0
+    moved = measure(
+        planner_with(policy, {"gradient_optimizer": "adam", "gradient_step_size": 0.2}), slots, goals
+    )
+    assert (moved["planned_cost"] < 0.9 * moved["initial_cost"]).all()
+    torch.testing.assert_close(moved["initial_cost"].median().item(), still["initial_cost"])
+    assert summarize(moved)["action_change_mean"] > 0.01 and moved["action_change"].shape == (3, 4)
+
+
+def test_mppi_is_measured_against_the_priors_plan(problems):
+    policy, slots, goals = problems
+    mppi = measure(planner_with(policy, {"planner": "mppi"}), slots, goals)
+    prior = measure(planner_with(policy, {"planner": "none"}), slots, goals)
+    assert mppi["action_change"].max() > 0 and prior["action_change"].max() == 0
+    assert mppi["planned_cost"].shape == prior["planned_cost"].shape == (3,)
+
+
+def test_an_unknown_choice_is_refused(problems):
+    with pytest.raises(ConfigError, match="Unknown gradient_optimizer 'lbfgs': choose one of sgd, adam"):
+        planner_with(problems[0], {"gradient_optimizer": "lbfgs"})
+
+
+def test_cli_compares_settings_on_held_out_frames(tmp_path, tiny_checkpoint, capsys):
+    root = write_synthetic_dataset(tmp_path / "data", episodes=2, length=6)
+    settings = [
+        "--compare",
+        "gradient_iterations=0",
+        "--compare",
+        "gradient_optimizer=adam,gradient_step_size=0.2",
+    ]
+    main(
+        ["--policy-path", str(tiny_checkpoint(4)), "--dataset-root", str(root), "--steps-per-episode", "2"]
+        + ["--set", "planner=gradient", *settings]
+    )
+    lines = capsys.readouterr().out.strip().splitlines()[-3:]  # after LeRobot's loading message
+    result = json.loads(lines[-1])
+    assert lines[0].startswith("planner=gradient gradient_iterations=0 [gradient]: cost")
+    assert result["problems"] == 4 and result["steps"] == [[0, 2], [0, 2]]
+    still, adam = result["settings"]
+    assert still["setting"] == {"planner": "gradient", "gradient_iterations": 0}
+    assert still["action_change_max"] == 0 and adam["action_change_max"] > 0
+    assert adam["median_reduction"] > 0.05 and adam["ms_per_plan"] > 0
+
+
+def test_cli_names_a_bad_setting(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(
+            ["--policy-path", str(tmp_path), "--dataset-root", str(tmp_path), "--set", "gradient_stepsize=1"]
+        )
+    assert "got 'gradient_stepsize=1'" in capsys.readouterr().err
+
+
+def test_more_episodes_than_the_dataset_holds_is_a_clear_error(tmp_path, problems):
+    root = write_synthetic_dataset(tmp_path / "data", episodes=2, length=3)
+    with pytest.raises(ValueError, match=r"episodes must be in \[1, 2\]"):
+        planning_quality(problems[0], root, [{}], episodes=3)
