@@ -6,11 +6,13 @@ encoded once), and prints the median milliseconds per call after warm-up; the la
 Calls go round-robin over the configurations, so a slower spell of a shared machine hits all of them alike.
 On the CPU it uses torch's default thread count (all cores), as lerobot-eval does; `--threads 1` measures
 planning that leaves the other cores to a simulator or robot I/O running at the same time. `--set` changes
-planner settings (the time/quality knobs such as `mppi_samples` or `gradient_iterations`) for every run.
+planner settings (the time/quality knobs such as `mppi_samples` or `gradient_iterations`) for every run;
+each `--compare` entry is one more setting on top of `--set`, timed in the same round robin.
 Usage:
 
     python benchmarks/planning.py [--calls 10] [--threads 1] [--device cuda] [--dtypes float32 bfloat16]
-                                  [--set mppi_samples=32 gradient_horizon=15]
+                                  [--planners gradient mppi none] [--set mppi_samples=32 gradient_horizon=15]
+                                  [--compare gradient_optimizer=adam,gradient_step_size=0.2 ...]
 """
 
 import argparse
@@ -23,6 +25,7 @@ from train_throughput import make_policy  # this folder's sibling benchmark
 
 from lerobot_slotmpc import SlotMPCPolicy
 from lerobot_slotmpc.configuration_slot_mpc import PLANNING_DTYPES
+from lerobot_slotmpc.evaluation.planning_quality import parse_settings
 
 PLANNERS = {"gradient": "gradient_ms", "mppi": "mppi_ms", "none": "policy_only_ms"}
 
@@ -32,19 +35,16 @@ def planning_policy(planner: str, dtype: str, device: str, settings: dict) -> Sl
     return make_policy("savi", device, planner=planner, planning_dtype=dtype, **settings).eval()
 
 
-def parse_settings(pairs: list[str]) -> dict:
-    """`FIELD=VALUE` pairs -> config overrides; values are read as JSON (numbers, booleans) or else strings."""
-    settings = {}
-    for pair in pairs:
-        field, sep, value = pair.partition("=")
-        if not sep or field in ("planner", "planning_dtype"):
-            raise SystemExit(
-                f"--set takes FIELD=VALUE other than planner/planning_dtype (see --dtypes), got '{pair}'"
-            )
-        try:
-            settings[field] = json.loads(value)
-        except json.JSONDecodeError:
-            settings[field] = value
+def parse_benchmark_settings(pairs: list[str]) -> dict:
+    """`FIELD=VALUE` pairs -> config overrides, other than the planner and dtype this benchmark sets itself."""
+    try:
+        settings = parse_settings(pairs)
+    except ValueError as error:
+        raise SystemExit(f"--set/--compare: {error}") from None
+    if {"planner", "planning_dtype"} & set(settings):
+        raise SystemExit(
+            "--set/--compare take settings other than planner/planning_dtype (see --planners, --dtypes)"
+        )
     return settings
 
 
@@ -64,13 +64,27 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=2)
     parser.add_argument("--threads", type=int, help="torch.set_num_threads on the CPU (default: torch's)")
     parser.add_argument("--dtypes", nargs="+", default=list(PLANNING_DTYPES), choices=PLANNING_DTYPES)
+    parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS)
     parser.add_argument("--set", nargs="+", default=[], metavar="FIELD=VALUE", help="planner settings")
+    parser.add_argument(
+        "--compare",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE[,FIELD=VALUE...]",
+        help="one more setting to time, on top of --set (repeat for more)",
+    )
     args = parser.parse_args()
-    settings = parse_settings(args.set)
+    settings = parse_benchmark_settings(args.set)
+    variants = [settings] + [{**settings, **parse_benchmark_settings(e.split(","))} for e in args.compare]
     if args.device == "cpu" and args.threads:
         torch.set_num_threads(args.threads)
-    configurations = [(planner, dtype) for dtype in args.dtypes for planner in PLANNERS]
-    policies = {c: planning_policy(*c, args.device, settings) for c in configurations}
+    configurations = [
+        (v, planner, dtype)
+        for v in range(len(variants))
+        for dtype in args.dtypes
+        for planner in args.planners
+    ]
+    policies = {(v, p, d): planning_policy(p, d, args.device, variants[v]) for v, p, d in configurations}
     config = policies[configurations[0]].config
     observation = {
         key: torch.rand(1, 3, 64, 64, device=args.device) for key in (config.image_key, config.goal_image_key)
@@ -85,10 +99,14 @@ def main() -> None:
                 times[c].append(elapsed)
     device_name = torch.cuda.get_device_name() if args.device == "cuda" else "cpu"
     result = {"device": device_name, "threads": torch.get_num_threads(), "settings": settings}
-    for (planner, dtype), values in times.items():
+    if args.compare:
+        result["compare"] = [{"settings": variant} for variant in variants[1:]]
+    for (v, planner, dtype), values in times.items():
         key = PLANNERS[planner] if dtype == "float32" else f"{PLANNERS[planner]}_{dtype}"
-        result[key] = round(statistics.median(values), 1)
-        print(f"{planner} ({dtype}): {result[key]} ms per select_action", flush=True)
+        ms = round(statistics.median(values), 1)
+        (result if v == 0 else result["compare"][v - 1])[key] = ms
+        label = "" if v == 0 else " " + args.compare[v - 1]
+        print(f"{planner} ({dtype}){label}: {ms} ms per select_action", flush=True)
     print(json.dumps(result))
 
 
