@@ -65,7 +65,7 @@ def descend(
         plan.copy_(clip(plan))
         if i + 1 < iterations:
             grad = grad_of(plan)
-    return plan
+    return plan.detach()  # without the last gradient in .grad
 
 
 def gradient_mpc(
