@@ -38,6 +38,14 @@ class EpisodeReader:
     def num_episodes(self) -> int:
         return self.dataset.meta.total_episodes
 
+    def first_episodes(self, count: int | None) -> int:
+        """How many episodes a measurement of the first `count` (None: all) covers; a clear error if out of range."""
+        if count is None:
+            return self.num_episodes
+        if not 0 < count <= self.num_episodes:
+            raise ValueError(f"episodes must be in [1, {self.num_episodes}] for {self.root}, got {count}")
+        return count
+
     def length(self, episode: int) -> int:
         return self.dataset.meta.episodes[episode]["length"]
 
@@ -76,12 +84,7 @@ class EncodedEpisodes:
     """
 
     def __init__(self, scene: SceneModel, reader: EpisodeReader, episodes: int | None = None):
-        count = reader.num_episodes if episodes is None else episodes
-        if not 0 < count <= reader.num_episodes:
-            raise ValueError(
-                f"episodes must be in [1, {reader.num_episodes}] for {reader.root}, got {episodes}"
-            )
-        self.scene, self.reader, self.count = scene, reader, count
+        self.scene, self.reader, self.count = scene, reader, reader.first_episodes(episodes)
         self.device = next(scene.parameters()).device
         self._slots: dict[int, dict[str, Tensor]] = {}
 
