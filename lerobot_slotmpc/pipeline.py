@@ -280,15 +280,22 @@ def main(argv: list[str] | None = None) -> None:
         decomposition.append(
             entry | {"lever": lever, "training": f"SAVi {savi_minutes:.0f} min, {hardware()}"}
         )
+    # Does planning change outcomes? Gradient MPC against its own prior, on the same episodes.
+    paired = [["gradient", "none"]] if {"gradient", "none"} <= set(selected) else []
     manifest = job.out / "manifest.json"
-    manifest.write_text(
-        json.dumps({"rows": rows, "figures": figures, "decomposition": decomposition}, indent=2)
-    )
+    content = {
+        "rows": rows,
+        "paired": [[ROWS[row].label for row in pair] for pair in paired],
+        "figures": figures,
+        "decomposition": decomposition,
+    }
+    manifest.write_text(json.dumps(content, indent=2))
     results_doc = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.results_doc", str(manifest)]
     run("results page", [*results_doc, "--out", str(job.out / "docs")], None, job.logs)  # rows may change
     page = job.out / "docs" / "results.md"
     print(f"\nSlot-MPC on {job.task}, {time.perf_counter() - start:.0f} s in all; page: {page}\n")
-    report.main([f"{row}={job.out / 'eval' / row}" for row in selected])
+    runs = [f"{row}={job.out / 'eval' / row}" for row in selected]
+    report.main(runs + [arg for pair in paired for arg in ("--paired", *pair)])
     for entry in decomposition:
         print(f"\nSlot decomposition of {entry['checkpoint']} on the evaluation episodes:", flush=True)
         decomposition_metric.main(

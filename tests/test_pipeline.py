@@ -30,11 +30,13 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     first = subprocess.run(command, capture_output=True, text=True, timeout=900)
     assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
     assert "| gradient | button-press-v3 | " in first.stdout and "| none | button-press-v3 | " in first.stdout
+    assert "| gradient | none | button-press-v3 | " in first.stdout  # episode by episode, McNemar
     for planner in ("gradient", "none"):
         info = json.loads((tmp_path / "eval" / planner / "eval_info.json").read_text())
         assert info["overall"]["n_episodes"] == 1
     page = (tmp_path / "docs" / "results.md").read_text()
     assert "slot-mpc (gradient)" in page and "policy prior alone" in page
+    assert "| slot-mpc (gradient) | policy prior alone | button-press-v3 |" in page
     assert (tmp_path / "docs" / "slots_button-press-v3.png").is_file()
     assert "## Slot decomposition" in page and "| button-press-v3 | unsupervised |" in page
     assert json.loads(first.stdout.strip().splitlines()[-1]).keys() >= {"fg_ari_tracked", "mbo_tracked"}

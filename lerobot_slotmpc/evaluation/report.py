@@ -1,12 +1,13 @@
 """The results table: success rates with Wilson 95% intervals and planning time, from lerobot-eval outputs.
 
-    python -m lerobot_slotmpc.evaluation.report [LABEL=]EVAL_DIR [[LABEL=]EVAL_DIR ...]
+    python -m lerobot_slotmpc.evaluation.report [LABEL=]EVAL_DIR [[LABEL=]EVAL_DIR ...] [--paired A B]
 
 Each EVAL_DIR is a lerobot-eval ``--output_dir``. Its ``eval_info.json`` gives one row per task (the slotmpc_*
 envs name their task group after the task); the method column is LABEL, or the directory name. Planning time is
 read from ``EVAL_DIR/planning_times.jsonl`` (one JSON object with ``seconds`` per planning call) when the
 policy wrote one, and shown as n/a otherwise: eval_info.json's timings include simulation and rendering, so
-they are not passed off as planning time.
+they are not passed off as planning time. ``--paired A B`` adds, for two runs on the same evaluation
+episodes, how many episodes only one of them solved in each direction and the exact McNemar p-value.
 """
 
 import argparse
@@ -39,21 +40,26 @@ def planning_ms_per_step(eval_dir: Path) -> float | None:
     return 1000 * sum(seconds) / len(seconds) if seconds else None
 
 
-def rows(label: str, eval_dir: Path) -> list[dict]:
-    """One row per task of one lerobot-eval run."""
+def episode_successes(eval_dir: Path) -> dict[str, list[bool]]:
+    """Per task of one lerobot-eval run, the success of each episode in the order they ran."""
     info_path = eval_dir / "eval_info.json"
     if not info_path.is_file():
         raise FileNotFoundError(f"{info_path} not found: pass lerobot-eval output directories")
+    tasks = json.loads(info_path.read_text())["per_task"]
+    return {task["task_group"]: [bool(s) for s in task["metrics"]["successes"]] for task in tasks}
+
+
+def rows(label: str, eval_dir: Path) -> list[dict]:
+    """One row per task of one lerobot-eval run."""
     planning_ms = planning_ms_per_step(eval_dir)
     out = []
-    for task in json.loads(info_path.read_text())["per_task"]:
-        successes = [bool(s) for s in task["metrics"]["successes"]]
+    for task, successes in episode_successes(eval_dir).items():
         k, n = sum(successes), len(successes)
         low, high = wilson_interval(k, n)
         out.append(
             {
                 "method": label,
-                "task": task["task_group"],
+                "task": task,
                 "successes": k,
                 "n": n,
                 "rate": k / n,
@@ -80,6 +86,58 @@ def format_table(table: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def mcnemar_exact(only_a: int, only_b: int) -> float:
+    """Two-sided exact McNemar p-value: the discordant episodes tested against a fair coin."""
+    n = only_a + only_b
+    tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
+def paired_rows(a: tuple[str, Path], b: tuple[str, Path]) -> list[dict]:
+    """Two runs on the same episodes, per task both ran: how many episodes both, only one or neither solved,
+    and the exact McNemar p-value of the difference."""
+    (label_a, dir_a), (label_b, dir_b) = a, b
+    successes_a, successes_b = episode_successes(dir_a), episode_successes(dir_b)
+    out = []
+    for task in [task for task in successes_a if task in successes_b]:
+        if len(successes_a[task]) != len(successes_b[task]):
+            raise ValueError(
+                f"{dir_a} and {dir_b} ran {len(successes_a[task])} and {len(successes_b[task])} episodes of "
+                f"{task}: a paired comparison needs the same evaluation episodes (same --eval.n_episodes)"
+            )
+        pairs = list(zip(successes_a[task], successes_b[task], strict=True))
+        only_a = sum(x and not y for x, y in pairs)
+        only_b = sum(y and not x for x, y in pairs)
+        both = sum(x and y for x, y in pairs)
+        out.append(
+            {
+                "a": label_a,
+                "b": label_b,
+                "task": task,
+                "both": both,
+                "only_a": only_a,
+                "only_b": only_b,
+                "neither": len(pairs) - both - only_a - only_b,
+                "p_value": mcnemar_exact(only_a, only_b),
+            }
+        )
+    return out
+
+
+def format_paired(table: list[dict]) -> str:
+    """A Markdown table of `paired_rows` output."""
+    lines = [
+        "| A | B | task | both solved | only A | only B | neither | exact McNemar p |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for row in table:
+        lines.append(
+            f"| {row['a']} | {row['b']} | {row['task']} | {row['both']} | {row['only_a']} | {row['only_b']} "
+            f"| {row['neither']} | {row['p_value']:.3g} |"
+        )
+    return "\n".join(lines)
+
+
 def parse_run(argument: str) -> tuple[str, Path]:
     label, sep, path = argument.partition("=")
     if not sep:
@@ -91,9 +149,20 @@ def parse_run(argument: str) -> tuple[str, Path]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", metavar="[LABEL=]EVAL_DIR", help="lerobot-eval output directories")
+    parser.add_argument(
+        "--paired",
+        nargs=2,
+        metavar=("LABEL_A", "LABEL_B"),
+        help="also compare two of the runs episode by episode (both on the same evaluation episodes)",
+    )
     args = parser.parse_args(argv)
-    table = [row for run in args.runs for row in rows(*parse_run(run))]
-    print(format_table(table))
+    runs = dict(parse_run(run) for run in args.runs)
+    print(format_table([row for label, eval_dir in runs.items() for row in rows(label, eval_dir)]))
+    if args.paired:
+        unknown = [label for label in args.paired if label not in runs]
+        if unknown:
+            parser.error(f"--paired names {unknown}, which are not among the runs' labels {list(runs)}")
+        print(format_paired(paired_rows(*((label, runs[label]) for label in args.paired))))
 
 
 if __name__ == "__main__":

@@ -25,6 +25,8 @@ The manifest is a JSON object; relative paths in it are resolved against the man
     - ``checkpoint``: a slot_mpc ``pretrained_model`` folder with trained SAVi;
     - ``dataset_root``: a local LeRobotDataset with object masks (an eval split by default);
     - ``training``: free text, e.g. ``"800 steps, 31 min, 2-core Xeon"``; ``episodes`` (optional): how many.
+- ``paired`` (optional): pairs of row labels, e.g. ``[["slot-mpc (gradient)", "policy prior alone"]]``,
+  compared episode by episode (both runs on the same evaluation episodes) with the exact McNemar test.
 - ``notes`` (optional): markdown paragraphs shown under the success table, e.g. what limited the runs.
 
 At least one row, figure or decomposition entry is required. Writes OUT/results.md, OUT/success.png (the table as a bar plot,
@@ -47,7 +49,7 @@ from ..modeling_slot_mpc import SlotMPCPolicy
 from .decomposition import decomposition_metrics
 from .figures import rollout_comparison, save_png, slot_decomposition, success_bar_plot
 from .prediction import predict_clip, psnr, ssim
-from .report import format_table, rows
+from .report import format_paired, format_table, paired_rows, rows
 from .tracking import tracking_drift
 from .trajectories import EncodedEpisodes, EpisodeReader, episode_metadata
 
@@ -89,8 +91,14 @@ def load_manifest(path: Path) -> dict:
     stems = [file_stem(entry["label"]) for entry in figures]
     if len(set(stems)) != len(stems):
         raise ValueError(f"{path}: figure labels must give distinct file names, got {stems}")
+    labels = [row["label"] for row in runs]
+    paired = manifest.get("paired", [])
+    for pair in paired:
+        if len(pair) != 2 or any(label not in labels for label in pair):
+            raise ValueError(f"{path}: each 'paired' entry names two row labels among {labels}, got {pair}")
     return {
         "rows": runs,
+        "paired": paired,
         "figures": figures,
         "decomposition": decomposition,
         "notes": manifest.get("notes", []),
@@ -257,6 +265,17 @@ def write_document(manifest_path: Path, out: Path, command: str) -> Path:
             "Successes over each run's lerobot-eval episodes with Wilson 95% intervals; planning time is the "
             "mean per step of the policy's planning log (n/a where the run kept none).",
             f"![Success rates with Wilson 95% intervals]({SUCCESS_PLOT})",
+        ]
+    if manifest["paired"]:
+        eval_dirs = {run["label"]: base / run["eval_dir"] for run in manifest["rows"]}
+        paired = [
+            row for a, b in manifest["paired"] for row in paired_rows(*((x, eval_dirs[x]) for x in (a, b)))
+        ]
+        sections += [
+            "## Paired comparisons",
+            format_paired(paired),
+            "Two runs on the same evaluation episodes: episodes both, only one or neither solved, and the "
+            "two-sided exact McNemar p-value of the difference (a binomial test of the discordant episodes).",
         ]
     sections += ["## Notes", *manifest["notes"]] if manifest["notes"] else []
     if manifest["rows"]:

@@ -4,7 +4,14 @@ import json
 
 import pytest
 
-from lerobot_slotmpc.evaluation.report import format_table, main, rows, wilson_interval
+from lerobot_slotmpc.evaluation.report import (
+    format_table,
+    main,
+    mcnemar_exact,
+    paired_rows,
+    rows,
+    wilson_interval,
+)
 
 
 @pytest.mark.parametrize(
@@ -52,3 +59,32 @@ def test_cli_labels_runs_by_directory_and_says_when_planning_time_was_not_record
 def test_missing_eval_info_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="eval_info.json"):
         rows("x", tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("only_a", "only_b", "expected"), [(0, 0, 1.0), (1, 0, 1.0), (0, 6, 2 / 64), (2, 8, 2 * 56 / 1024)]
+)
+def test_exact_mcnemar_is_the_two_sided_binomial_test_of_the_discordant_episodes(only_a, only_b, expected):
+    assert mcnemar_exact(only_a, only_b) == pytest.approx(expected)
+    assert mcnemar_exact(only_b, only_a) == pytest.approx(expected)
+
+
+def test_paired_rows_count_each_direction_and_need_the_same_episodes(tmp_path):
+    a = write_eval_dir(tmp_path / "a", [True, True, False, False, True, False])
+    b = write_eval_dir(tmp_path / "b", [True, False, True, False, False, False])
+    (row,) = paired_rows(("A", a), ("B", b))
+    assert (row["both"], row["only_a"], row["only_b"], row["neither"]) == (1, 2, 1, 2)
+    assert row["p_value"] == pytest.approx(mcnemar_exact(2, 1))
+    shorter = write_eval_dir(tmp_path / "c", [True, False])
+    with pytest.raises(ValueError, match="same evaluation episodes"):
+        paired_rows(("A", a), ("C", shorter))
+
+
+def test_cli_prints_the_paired_table_and_rejects_unknown_labels(tmp_path, capsys):
+    a = write_eval_dir(tmp_path / "a", [True, False, False])
+    b = write_eval_dir(tmp_path / "b", [True, True, True])
+    main([f"gradient={a}", f"none={b}", "--paired", "gradient", "none"])
+    assert "| gradient | none | button-press-v3 | 1 | 0 | 2 | 0 | 0.5 |" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main([f"gradient={a}", "--paired", "gradient", "mppi"])
+    assert "not among the runs' labels" in capsys.readouterr().err

@@ -89,9 +89,28 @@ def test_incomplete_manifests_are_refused(tmp_path):
     path.write_text(json.dumps({"rows": [], "figures": []}))
     with pytest.raises(ValueError, match="at least one lerobot-eval run in 'rows', one entry in 'figures'"):
         load_manifest(path)
+    row = {"label": "x", "eval_dir": "x", "train_commands": [], "hardware": "cpu", "training_time": "1 min"}
+    path.write_text(json.dumps({"rows": [row], "paired": [["x", "y"]]}))
+    with pytest.raises(ValueError, match=r"each 'paired' entry names two row labels among \['x'\]"):
+        load_manifest(path)
     path.write_text(json.dumps({"decomposition": [{"label": "savi", "checkpoint": "ckpt"}]}))
     with pytest.raises(ValueError, match="entry 'savi' lacks lever, dataset_root, training"):
         load_manifest(path)
+
+
+def test_paired_rows_compare_two_runs_episode_by_episode(tmp_path):
+    write_eval_dir(tmp_path / "gradient", [True, True, True, False])
+    write_eval_dir(tmp_path / "prior", [True, False, False, False])
+    common = {"train_commands": [], "hardware": "2-core CPU", "training_time": "3 min"}
+    rows_ = [
+        {"label": "gradient", "eval_dir": "gradient"} | common,
+        {"label": "prior", "eval_dir": "prior"} | common,
+    ]
+    (tmp_path / "manifest.json").write_text(json.dumps({"rows": rows_, "paired": [["gradient", "prior"]]}))
+    main([str(tmp_path / "manifest.json"), "--out", str(tmp_path / "docs")])
+    text = (tmp_path / "docs" / "results.md").read_text()
+    assert "## Paired comparisons" in text
+    assert "| gradient | prior | button-press-v3 | 1 | 2 | 0 | 1 | 0.5 |" in text
 
 
 def test_decomposition_entries_give_a_table_of_scores_and_drift(tiny_checkpoint, metaworld_eval, tmp_path):
