@@ -13,6 +13,7 @@ from dataset_builders import load_episode_metadata
 
 from ..models.blocks import SceneModel
 
+HELD_OUT_SPLITS = ("eval", "val")  # never trained on; results are reported on eval
 _BATCH = 32  # frames encoded or decoded at once (the decoder works at full resolution per slot)
 
 
@@ -142,7 +143,8 @@ class Trajectory:
 
 
 class EvaluationTrajectories:
-    """The expert trajectories of an evaluation split (``--kind expert --split eval``) of one task.
+    """The expert trajectories of a held-out split of one task: ``--kind expert --split eval``, or ``--split
+    val`` to choose settings on other scenes than the ones results are reported on.
 
     Frame ``t`` is the observation before action ``t`` (the dataset's convention), so a trajectory with ``T``
     actions has its last frame, which shows the task solved, at step ``T - 1``: `num_steps` counts the steps
@@ -159,12 +161,12 @@ class EvaluationTrajectories:
                 "`python -m dataset_builders`"
             )
         found = {(e["suite"], e["task"], e["kind"], e["split"]) for e in self._episodes}
-        if found != {(suite, task, "expert", "eval")}:
+        if found not in ({(suite, task, "expert", split)} for split in HELD_OUT_SPLITS):
             described = ", ".join(f"{s}/{t} {k} {p}" for s, t, k, p in sorted(found)) or "no episodes"
             raise ValueError(
                 f"{self.reader.root} holds {described}; evaluating {suite}/{task} needs its expert "
                 f"evaluation split: `python -m dataset_builders {suite} --task {task} --kind expert "
-                "--split eval --root DIR`"
+                "--split eval --root DIR` (or --split val, to choose settings on other scenes)"
             )
         meta = self.reader.dataset.meta
         self.image_size = self.reader.image_size

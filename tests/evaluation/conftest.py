@@ -30,13 +30,18 @@ def metaworld_eval(tmp_path_factory):
     return build_eval_split(tmp_path_factory.mktemp("metaworld") / "eval", "metaworld", "button-press-v3", 2)
 
 
+def marked_copy(root, split: str, tmp_path_factory):
+    """A copy of the dataset at `root` whose metadata says it is `split`."""
+    copy = shutil.copytree(root, tmp_path_factory.mktemp("metaworld") / split)
+    episodes = pd.read_parquet(copy / EPISODES_FILE).assign(split=split)
+    episodes.to_parquet(copy / EPISODES_FILE, index=False)
+    return copy
+
+
 @pytest.fixture(scope="session")
 def metaworld_marked_train(metaworld_eval, tmp_path_factory):
     """A copy of `metaworld_eval` whose metadata says it is a training split."""
-    root = shutil.copytree(metaworld_eval, tmp_path_factory.mktemp("metaworld") / "train")
-    episodes = pd.read_parquet(root / EPISODES_FILE).assign(split="train")
-    episodes.to_parquet(root / EPISODES_FILE, index=False)
-    return root
+    return marked_copy(metaworld_eval, "train", tmp_path_factory)
 
 
 @pytest.fixture(scope="session")

@@ -8,6 +8,8 @@ from lerobot.utils.constants import OBS_IMAGE
 from lerobot_slotmpc import SlotMPCConfig
 from lerobot_slotmpc.envs.goal_env import RENDER_SCALE, GoalConditionedEnv
 from lerobot_slotmpc.envs.lerobot_envs import GOAL_IMAGE_KEY, SlotMPCMetaWorldEnv, SlotMPCRobosuiteEnv
+from lerobot_slotmpc.evaluation.trajectories import EvaluationTrajectories
+from tests.evaluation.conftest import marked_copy
 
 
 @pytest.fixture
@@ -132,6 +134,12 @@ def test_data_of_another_task_or_a_training_split_is_refused(metaworld_eval, met
         SlotMPCMetaWorldEnv(task="lever-pull-v3", dataset_root=str(metaworld_eval))
     with pytest.raises(ValueError, match="holds metaworld/button-press-v3 expert train"):
         SlotMPCMetaWorldEnv(task="button-press-v3", dataset_root=str(metaworld_marked_train))
+
+
+def test_a_validation_split_serves_to_choose_settings(metaworld_eval, tmp_path_factory):
+    val = marked_copy(metaworld_eval, "val", tmp_path_factory)
+    SlotMPCMetaWorldEnv(task="button-press-v3", dataset_root=str(val))  # accepted by lerobot-eval's env
+    assert len(EvaluationTrajectories(val, "metaworld", "button-press-v3").num_steps) == 2
 
 
 def test_dino_wm_subtrajectory_longer_than_every_trajectory_is_a_clear_error(metaworld_eval):
