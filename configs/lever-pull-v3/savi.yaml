@@ -7,6 +7,9 @@ policy:
   type: slot_mpc
   stage: savi
   push_to_hub: false
+  # MPPI plans 15 steps (the paper's MPPI table): cOCVP trains on 15-step rollouts so that no planned step
+  # is extrapolated past its training horizon (gradient MPC keeps the paper's 8).
+  dynamics_horizon: 15
 batch_size: 64
 steps: 100000
 save_freq: 10000
