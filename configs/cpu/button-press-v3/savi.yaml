@@ -30,6 +30,8 @@ policy:
   savi_frames: 4
   savi_warmup_steps: 200
   mppi_horizon: 8  # the dynamics is trained on 8-step rollouts here
+  # Gradient MPC keeps the paper's step (sgd, 0.001, 3 iterations): on the validation split every larger step
+  # tried (sgd 0.1, adam 0.2) turned 19/20 successes into 0-1/20 (docs/cpu_mask_supervised/results.md).
   mppi_weighting: rescaled  # as in the MPPI rows of docs/results.md, run before "paper" became the default
 batch_size: 16
 num_workers: 2
