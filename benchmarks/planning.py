@@ -7,7 +7,8 @@ Calls go round-robin over the configurations, so a slower spell of a shared mach
 On the CPU it uses torch's default thread count (all cores), as lerobot-eval does; `--threads 1` measures
 planning that leaves the other cores to a simulator or robot I/O running at the same time. `--set` changes
 planner settings (the time/quality knobs such as `mppi_samples` or `gradient_iterations`) for every run;
-each `--compare` entry is one more setting on top of `--set`, timed in the same round robin.
+each `--compare` entry is one more setting on top of `--set`, timed in the same round robin. With
+`compile_planner=true` the first call, which compiles, is reported apart (`..._first_call_s`).
 Usage:
 
     python benchmarks/planning.py [--calls 10] [--threads 1] [--device cuda] [--dtypes float32 bfloat16]
@@ -89,13 +90,15 @@ def main() -> None:
     observation = {
         key: torch.rand(1, 3, 64, 64, device=args.device) for key in (config.image_key, config.goal_image_key)
     }
-    times = {c: [] for c in configurations}
+    times, first_calls = {c: [] for c in configurations}, {}
     for policy in policies.values():
         policy.reset()
     for i in range(args.warmup + args.calls):
         for c, policy in policies.items():
             elapsed = timed_call(policy, observation, args.device)
-            if i >= args.warmup:
+            if i == 0:
+                first_calls[c] = elapsed  # with compile_planner: compilation included
+            elif i >= args.warmup:
                 times[c].append(elapsed)
     device_name = torch.cuda.get_device_name() if args.device == "cuda" else "cpu"
     result = {"device": device_name, "threads": torch.get_num_threads(), "settings": settings}
@@ -104,9 +107,13 @@ def main() -> None:
     for (v, planner, dtype), values in times.items():
         key = PLANNERS[planner] if dtype == "float32" else f"{PLANNERS[planner]}_{dtype}"
         ms = round(statistics.median(values), 1)
-        (result if v == 0 else result["compare"][v - 1])[key] = ms
+        entry = result if v == 0 else result["compare"][v - 1]
+        entry[key] = ms
         label = "" if v == 0 else " " + args.compare[v - 1]
         print(f"{planner} ({dtype}){label}: {ms} ms per select_action", flush=True)
+        if variants[v].get("compile_planner"):
+            entry[f"{key}_first_call_s"] = round(first_calls[v, planner, dtype] / 1000, 1)
+            print(f"  first call, compiling: {first_calls[v, planner, dtype] / 1000:.1f} s", flush=True)
     print(json.dumps(result))
 
 

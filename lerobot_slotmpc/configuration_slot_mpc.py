@@ -119,6 +119,9 @@ class SlotMPCConfig(GoalImageConfig):
     # Precision of the dynamics and prior copies the planner rolls out ("bfloat16" cut planning time by a
     # quarter to 40% on a 2-core AVX512-BF16 CPU; slots, costs and actions stay float32).
     planning_dtype: str = "float32"
+    # Run each of the planner's rollouts as one graph compiled with torch.compile (static shapes; compiled at
+    # the first plan of each batch size, which takes minutes on a CPU). See the README's planning speed.
+    compile_planner: bool = False
     # Keep the slots the planner expects after each executed action; lerobot-eval then writes
     # <videos_dir>/pred_episode_<n>.mp4 (first environment of each batch) next to the real rollout.
     save_predicted_video: bool = False

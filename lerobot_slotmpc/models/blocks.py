@@ -19,7 +19,8 @@ class KeyValueCache:
 
     `extend` adds a call's keys and values and returns all of them. Without autograd they are written in
     place into buffers that double when full, so a rollout of H steps copies O(H) tokens, not O(H^2); with
-    autograd they are concatenated, because earlier calls saved the old keys for the backward pass.
+    autograd they are concatenated, because earlier calls saved the old keys for the backward pass, and so
+    they are inside a compiled graph, where each in-place write would become a copy of the whole buffer.
     Reusing a cleared cache for the next rollout also spares the allocator fresh (page-faulting) memory.
     """
 
@@ -30,7 +31,7 @@ class KeyValueCache:
 
     def extend(self, keys: Tensor, values: Tensor) -> tuple[Tensor, Tensor]:
         start, end = self.length, self.length + keys.shape[2]
-        if torch.is_grad_enabled():
+        if torch.is_grad_enabled() or torch.compiler.is_compiling():
             if start:
                 keys = torch.cat([self._keys[:, :, :start], keys], dim=2)
                 values = torch.cat([self._values[:, :, :start], values], dim=2)

@@ -6,8 +6,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
-from ..models import ActionConditionedPredictor
-from .rollout import rollout_feedback
+from .passes import PlanningPasses
 
 
 class InitialPlan(NamedTuple):
@@ -19,21 +18,19 @@ class InitialPlan(NamedTuple):
 
 
 def initial_plan(
-    dynamics: ActionConditionedPredictor,
-    cost: Callable[[Tensor], Tensor],
-    act: Callable[[Tensor], Tensor],
-    slots: Tensor,
-    horizon: int,
+    passes: PlanningPasses, cost: Callable[[Tensor], Tensor], slots: Tensor, horizon: int, action_dim: int
 ) -> InitialPlan:
-    """Roll `act` out from `slots` (B, N, D) for `horizon` steps; cost the last slots and differentiate.
+    """Roll the initial action source out from `slots` (B, N, D) for `horizon` steps; cost the last slots
+    and differentiate with respect to the actions.
 
     `cost` maps the last predicted slots (B, 1, N, D) to (B, 1). The B problems are independent, so their
     costs are summed for one backward pass. Call in grad mode on tensors that are not inference tensors.
     """
-    steps, last = rollout_feedback(dynamics, act, slots, horizon)
+    offsets = slots.new_zeros(slots.shape[0], horizon, action_dim, requires_grad=True)
+    actions, last = passes.prior(slots, offsets)
     costs = cost(last[:, None])[:, 0]
-    grad = torch.stack(torch.autograd.grad(costs.sum(), steps), dim=1)
-    return InitialPlan(torch.stack(steps, dim=1).detach(), costs.detach(), grad)
+    (grad,) = torch.autograd.grad(costs.sum(), offsets)
+    return InitialPlan(actions.detach(), costs.detach(), grad)
 
 
 def normalized(grad: Tensor, eps: float = 1e-12) -> Tensor:
@@ -69,30 +66,30 @@ def descend(
 
 
 def gradient_mpc(
-    dynamics: ActionConditionedPredictor,
+    passes: PlanningPasses,
     cost: Callable[[Tensor], Tensor],
-    act: Callable[[Tensor], Tensor],
     slots: Tensor,
     *,
     horizon: int,
+    action_dim: int,
     iterations: int,
     step_size: float,
     optimizer: str,
     clip: Callable[[Tensor], Tensor],
 ) -> Tensor:
-    """Optimise the plan of `act` rolled out from `slots` (B, N, D): the optimised actions (B, H, A).
+    """Optimise the plan of the initial action source rolled out from `slots` (B, N, D): actions (B, H, A).
 
-    The rollout of `act` (`initial_plan`) is also the first forward pass; each further iteration rolls the
-    updated plan out again. Gradients are taken with respect to the actions only. Call in grad mode on
-    tensors that are not inference tensors.
+    That rollout (`initial_plan`) is also the first forward pass; each further iteration rolls the updated
+    plan out again. Gradients are taken with respect to the actions only. Call in grad mode on tensors that
+    are not inference tensors.
     """
 
     def grad_of(actions: Tensor) -> Tensor:
         actions = actions.detach().requires_grad_()
-        (grad,) = torch.autograd.grad(cost(dynamics.rollout(slots, actions)[:, -1:]).sum(), actions)
+        (grad,) = torch.autograd.grad(cost(passes.last_slots(slots, actions)[:, None]).sum(), actions)
         return grad
 
-    start = initial_plan(dynamics, cost, act, slots, horizon)
+    start = initial_plan(passes, cost, slots, horizon, action_dim)
     return descend(
         start.actions,
         start.grad,

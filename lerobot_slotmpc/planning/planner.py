@@ -3,6 +3,7 @@
 import copy
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from functools import partial
 
 import torch
 from lerobot.utils.constants import ACTION
@@ -13,7 +14,7 @@ from ..models import ActionConditionedPredictor, SceneModel, SlotPolicy
 from .gradient import InitialPlan, gradient_mpc, initial_plan
 from .mppi import EliteRule, mppi, shift
 from .objectives import goal_cost
-from .rollout import rollout_feedback
+from .passes import PlanningPasses, planning_passes
 
 
 @contextmanager
@@ -24,13 +25,13 @@ def recording_autograd() -> Iterator[None]:
 
 
 class Planner:
-    """Holds the planning settings and the state carried between steps of an episode (MPPI's warm start and
-    rollout buffers).
+    """Holds the planning settings, the passes planning runs (`PlanningPasses`, with their rollout buffers)
+    and the state carried between steps of an episode (MPPI's warm start).
 
     It references the policy's modules and owns no parameters; with `config.planning_dtype` other than
-    float32 it rolls out copies of the dynamics and prior in that dtype, made at the first plan after each
-    `reset()` (so they follow the weights loaded before an episode). Each of the B problems of a batch is
-    planned independently of the others.
+    float32 it rolls out copies of the dynamics and prior in that dtype, which take the policy's weights at
+    the first plan after each `reset()` (so they follow the weights loaded before an episode). Each of the
+    B problems of a batch is planned independently of the others.
     """
 
     def __init__(
@@ -42,6 +43,8 @@ class Planner:
         prior: SlotPolicy,
     ):
         self.config, self.scene, self._models = config, scene, (dynamics, prior)
+        self._planning_models: tuple[ActionConditionedPredictor, SlotPolicy] | None = None
+        self._passes: PlanningPasses | None = None
         self.reset()
 
     @property
@@ -49,22 +52,37 @@ class Planner:
         return self.config.planner == "none" or self.config.plan_init == "policy"
 
     def reset(self) -> None:
-        """Forget the previous episode's warm start and rollout buffers and the planning-dtype copies."""
+        """Forget the previous episode's warm start; planning-dtype copies take the policy's weights anew."""
         self._prev_mean: Tensor | None = None  # MPPI's last mean (B, H, A)
-        # Key/value buffers of MPPI's sampled and policy-prior rollouts, reused at every step of an episode
-        # instead of being allocated and grown anew.
-        self._sample_cache, self._prior_cache = self._models[0].new_cache(), self._models[0].new_cache()
-        self._planning_models: tuple[ActionConditionedPredictor, SlotPolicy] | None = None
+        self._weights_current = False
 
     def _planning_copies(self) -> tuple[ActionConditionedPredictor, SlotPolicy]:
+        """The modules planning rolls out: the policy's own, or copies in `planning_dtype` made once and
+        given the policy's weights at the first plan of each episode. Kept across episodes, with the passes
+        built on them, so that compiled passes compile once."""
         dtype = getattr(torch, self.config.planning_dtype)
-        if self._planning_models is None and dtype == torch.float32:
-            self._planning_models = self._models
-        elif self._planning_models is None:
-            # Copied outside inference mode: gradient MPC differentiates through these weights' uses.
-            with torch.inference_mode(False):
-                self._planning_models = tuple(copy.deepcopy(module).to(dtype) for module in self._models)
+        if self._planning_models is None:
+            if dtype == torch.float32:
+                self._planning_models = self._models
+            else:
+                # Copied outside inference mode: gradient MPC differentiates through these weights' uses.
+                with torch.inference_mode(False):
+                    self._planning_models = tuple(copy.deepcopy(m).to(dtype) for m in self._models)
+        elif not self._weights_current and dtype != torch.float32:
+            with torch.inference_mode(False), torch.no_grad():
+                for planning, module in zip(self._planning_models, self._models, strict=True):
+                    planning.load_state_dict(module.state_dict())
+        self._weights_current = True
         return self._planning_models
+
+    @property
+    def passes(self) -> PlanningPasses:
+        """The rollouts planning is made of, on the planning modules (compiled with `compile_planner`)."""
+        dynamics, prior = self._planning_copies()
+        if self._passes is None:
+            source = partial(self._initial_action, prior)
+            self._passes = planning_passes(dynamics, source, self.clip, compile=self.config.compile_planner)
+        return self._passes
 
     @property
     def dynamics(self) -> ActionConditionedPredictor:
@@ -94,8 +112,11 @@ class Planner:
 
     def initial_action(self, slots: Tensor) -> Tensor:
         """The initial plan's action (B, A) for slots (B, N, D): the policy prior's, or zeros."""
+        return self._initial_action(self.prior, slots)
+
+    def _initial_action(self, prior: SlotPolicy, slots: Tensor) -> Tensor:
         if self.config.plan_init == "policy":
-            return self.clip(self.prior(slots))
+            return self.clip(prior(slots))
         return slots.new_zeros(slots.shape[0], self.action_dim)
 
     @torch.no_grad()
@@ -118,18 +139,18 @@ class Planner:
         plan for MPPI), with its cost toward the goal slots and the cost's gradient."""
         with recording_autograd():
             cost = self.goal_cost(goal_slots.clone())
-            return initial_plan(self.dynamics, cost, self.initial_action, slots.clone(), self.horizon)
+            return initial_plan(self.passes, cost, slots.clone(), self.horizon, self.action_dim)
 
     def _plan_gradient(self, slots: Tensor, goal_slots: Tensor) -> Tensor:
         config = self.config
         with recording_autograd():
             slots, goal_slots = slots.clone(), goal_slots.clone()
             actions = gradient_mpc(
-                self.dynamics,
+                self.passes,
                 self.goal_cost(goal_slots),
-                self.initial_action,
                 slots,
                 horizon=config.gradient_horizon,
+                action_dim=self.action_dim,
                 iterations=config.gradient_iterations,
                 step_size=config.gradient_step_size,
                 optimizer=config.gradient_optimizer,
@@ -144,7 +165,7 @@ class Planner:
         def plan_cost(plans: Tensor) -> Tensor:  # (B, S, H, A) -> (B, S)
             samples = plans.shape[1]
             seeds = slots.repeat_interleave(samples, dim=0)
-            last = self.dynamics.rollout(seeds, plans.flatten(0, 1), self._sample_cache)[:, -1]
+            last = self.passes.last_slots(seeds, plans.flatten(0, 1))
             return cost(last.unflatten(0, (batch, samples)))
 
         fixed = self._prior_plans(slots, cost) if config.plan_init == "policy" else None
@@ -176,14 +197,7 @@ class Planner:
         """
         config, (batch, copies) = self.config, (slots.shape[0], self.config.mppi_policy_samples)
         noise = torch.randn(batch * copies, config.mppi_horizon, self.action_dim, device=slots.device)
-        steps_noise = iter((config.mppi_min_std * noise).unbind(dim=1))
-
-        def noisy_prior(state: Tensor) -> Tensor:
-            return self.clip(self.initial_action(state) + next(steps_noise))
-
         repeated = slots.repeat_interleave(copies, dim=0)
-        steps, last = rollout_feedback(
-            self.dynamics, noisy_prior, repeated, config.mppi_horizon, self._prior_cache
-        )
-        plans = torch.stack(steps, dim=1).unflatten(0, (batch, copies))
+        plans, last = self.passes.noisy_prior(repeated, config.mppi_min_std * noise)
+        plans = plans.unflatten(0, (batch, copies))
         return plans, cost(last.unflatten(0, (batch, copies)))

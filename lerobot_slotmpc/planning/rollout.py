@@ -11,22 +11,22 @@ from ..models.predictor import KVCache, cleared
 
 def rollout_feedback(
     dynamics: ActionConditionedPredictor,
-    act: Callable[[Tensor], Tensor],
+    act: Callable[[Tensor, Tensor], Tensor],
     slots: Tensor,
-    horizon: int,
+    inputs: Tensor,
     cache: KVCache | None = None,
-) -> tuple[list[Tensor], Tensor]:
-    """Alternate `act` (slots (B, N, D) -> action (B, A)) and one cached dynamics step, `horizon` times.
+) -> tuple[Tensor, Tensor]:
+    """Alternate `act` and one cached dynamics step for each of the H steps of `inputs` (B, H, ...).
 
-    Returns the actions, one (B, A) tensor per step, and the last predicted slots (B, N, D). The actions are
-    computed without gradient and, in grad mode, become leaves: the last slots are then differentiable with
-    respect to the plan (not through `act`), so this rollout is also gradient MPC's first forward pass.
+    The action at step t is `act(slots_t, inputs[:, t])` (slots (B, N, D) -> action (B, A)), so `inputs`
+    carries what each step adds to a feedback policy, such as exploration noise. Returns the actions
+    (B, H, A) and the last predicted slots (B, N, D), which in grad mode are differentiable with respect to
+    whatever `act` lets through (gradient MPC's first pass differentiates with respect to added offsets).
     A `cache` from an earlier rollout lends its buffers, as in `ActionConditionedPredictor.rollout`.
     """
     actions, cache = [], cleared(cache)
-    for _ in range(horizon):
-        with torch.no_grad():
-            action = act(slots)
-        actions.append(action.requires_grad_(torch.is_grad_enabled()))
+    for step_inputs in inputs.unbind(dim=1):
+        action = act(slots, step_inputs)
+        actions.append(action)
         slots, cache = dynamics.step(slots, action, cache)
-    return actions, slots
+    return torch.stack(actions, dim=1), slots

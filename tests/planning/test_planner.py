@@ -20,6 +20,14 @@ PLANNERS = [
 ]
 
 
+def prior_plan(policy, slots, horizon):
+    """The initial action source rolled out through the dynamics: the plan gradient MPC starts from."""
+    act = policy.planner.initial_action
+    offsets = slots.new_zeros(slots.shape[0], horizon, policy.planner.action_dim)
+    with torch.no_grad():
+        return rollout_feedback(policy.dynamics, lambda s, offset: act(s) + offset, slots, offsets)
+
+
 def final_cost(policy, slots, goal, actions):
     with torch.no_grad():
         cost = goal_cost(policy.config.objective, policy.scene, goal)
@@ -30,13 +38,8 @@ def final_cost(policy, slots, goal, actions):
 def test_gradient_mpc_lowers_the_objective_of_its_initial_plan(make_policy, encode, plan_init):
     policy = make_policy(planner="gradient", plan_init=plan_init)
     slots, goal = encode(policy)
-    planner = policy.planner
-    with torch.no_grad():
-        steps, _ = rollout_feedback(
-            policy.dynamics, planner.initial_action, slots, policy.config.gradient_horizon
-        )
-    initial = torch.stack(steps, dim=1)
-    planned = planner.plan(slots, goal)
+    initial, _ = prior_plan(policy, slots, policy.config.gradient_horizon)
+    planned = policy.planner.plan(slots, goal)
     assert planned.shape == initial.shape
     assert (final_cost(policy, slots, goal, planned) < final_cost(policy, slots, goal, initial)).all()
 
@@ -64,15 +67,19 @@ def test_zero_gradient_iterations_return_the_initial_plan(make_policy, encode):
 def test_rollout_feedback_reuses_a_lent_cache_without_changing_the_rollout(make_policy, encode):
     policy = make_policy()
     slots, _ = encode(policy)
-    act, horizon = policy.planner.initial_action, policy.config.mppi_horizon
+    noise = torch.randn(slots.shape[0], policy.config.mppi_horizon, policy.planner.action_dim)
+
+    def act(state, step_noise):
+        return policy.planner.initial_action(state) + step_noise
+
     cache = policy.dynamics.new_cache()
     with torch.no_grad():
-        rollout_feedback(policy.dynamics, act, slots.flip(0), horizon, cache)  # another problem first
+        rollout_feedback(policy.dynamics, act, slots.flip(0), noise, cache)  # another problem first
         buffer = cache[0]._keys.data_ptr()
-        lent_steps, lent_last = rollout_feedback(policy.dynamics, act, slots, horizon, cache)
-        steps, last = rollout_feedback(policy.dynamics, act, slots, horizon)
+        lent_actions, lent_last = rollout_feedback(policy.dynamics, act, slots, noise, cache)
+        actions, last = rollout_feedback(policy.dynamics, act, slots, noise)
     assert cache[0]._keys.data_ptr() == buffer
-    torch.testing.assert_close(torch.stack(lent_steps), torch.stack(steps))
+    torch.testing.assert_close(lent_actions, actions)
     torch.testing.assert_close(lent_last, last)
 
 
@@ -132,11 +139,8 @@ def test_bfloat16_planning_follows_the_float32_plan(make_policy, encode):
         policy = make_policy(planner="gradient", planning_dtype=dtype, gradient_step_size=0.05)
         slots, goal = encode(policy)
         plans[dtype] = policy.planner.plan(slots, goal)
-    with torch.no_grad():
-        steps, _ = rollout_feedback(
-            policy.dynamics, policy.planner.initial_action, slots, policy.config.gradient_horizon
-        )
-    moved = (plans["float32"] - torch.stack(steps, dim=1)).abs().max()
+    initial, _ = prior_plan(policy, slots, policy.config.gradient_horizon)
+    moved = (plans["float32"] - initial).abs().max()
     assert (plans["bfloat16"] - plans["float32"]).abs().max() < 0.1 * moved
     assert all(p.dtype == torch.float32 for p in policy.parameters())  # checkpoints stay float32
 
