@@ -5,7 +5,9 @@
 Each episode of the held-out LeRobotDataset is cut into clips of H + 1 frames that overlap by one frame
 (starts 0, H, 2H, ...), so every frame after an episode's first is predicted once. The first frame of a clip
 is parsed into slots, cOCVP rolls them out under the clip's recorded actions, and the decoded frames are
-compared with the real ones, per prediction step and on average.
+compared with the real ones, per prediction step and on average. As a baseline, the first frame's slots
+held still (decoded without rolling out) are scored by PSNR against the same frames: a dynamics model that
+predicts no motion scores exactly that.
 """
 
 import argparse
@@ -73,16 +75,19 @@ def load_lpips(device: str):
 
 
 @torch.no_grad()
-def predict_clip(policy: SlotMPCPolicy, frames: Tensor, actions: Tensor) -> Tensor:
-    """Frames (B, H, 3, S, S) predicted from the first of `frames` (B, H + 1, ...) under `actions` (B, H, A)."""
+def predict_clip(policy: SlotMPCPolicy, frames: Tensor, actions: Tensor) -> tuple[Tensor, Tensor]:
+    """Frames (B, H, 3, S, S) predicted from the first of `frames` (B, H + 1, ...) under `actions` (B, H, A),
+    and the first frame's slots decoded without rolling out, (B, 3, S, S)."""
     slots = policy.scene.encode_frame(frames[:, 0])
-    return policy.scene.decode(policy.dynamics.rollout(slots, actions)).image.clamp(0, 1)
+    predicted = policy.scene.decode(policy.dynamics.rollout(slots, actions)).image
+    return predicted.clamp(0, 1), policy.scene.decode(slots).image.clamp(0, 1)
 
 
 def evaluate(
     policy: SlotMPCPolicy, reader: EpisodeReader, horizon: int, max_clips: int | None = None
 ) -> dict:
-    """Mean PSNR / SSIM (/ LPIPS) per prediction step and overall on the clips of `reader`'s episodes."""
+    """Mean PSNR / SSIM (/ LPIPS) per prediction step and overall on the clips of `reader`'s episodes, and
+    the PSNR of the first frame's slots held still (`psnr_held`)."""
     if horizon < 1:
         raise ValueError(f"horizon must be at least 1, got {horizon}")
     reader.require_image_size(policy.config.image_size)
@@ -92,7 +97,7 @@ def evaluate(
     device = next(policy.parameters()).device
     lpips_fn, lpips_note = load_lpips(str(device))
     metrics = {"psnr": psnr, "ssim": ssim} | ({"lpips": lpips_fn} if lpips_fn else {})
-    sums = {name: torch.zeros(horizon, dtype=torch.float64) for name in metrics}
+    sums = {name: torch.zeros(horizon, dtype=torch.float64) for name in (*metrics, "psnr_held")}
     clips = 0
     for episode in range(reader.num_episodes):
         frames = reader.frames(episode).to(device)
@@ -100,12 +105,13 @@ def evaluate(
         for start in range(0, len(frames) - horizon, horizon):
             if max_clips is not None and clips >= max_clips:
                 break
-            predicted = predict_clip(
+            predicted, held = predict_clip(
                 policy, frames[None, start : start + horizon + 1], actions[None, start : start + horizon]
-            )[0]
+            )
             target = frames[start + 1 : start + horizon + 1]
             for name, fn in metrics.items():
-                sums[name] += fn(predicted, target).double().cpu()
+                sums[name] += fn(predicted[0], target).double().cpu()
+            sums["psnr_held"] += psnr(held.expand_as(target), target).double().cpu()
             clips += 1
     if clips == 0:
         raise ValueError(f"no episode of {reader.root} has the {horizon} steps one clip needs")
@@ -118,8 +124,9 @@ def evaluate(
 
 def format_result(result: dict) -> str:
     """A Markdown table: one row per prediction step, then the mean."""
-    names = [name for name in ("psnr", "ssim", "lpips") if name in result]
-    lines = ["| step | " + " | ".join(n.upper() for n in names) + " |", "| --- " * (len(names) + 1) + "|"]
+    names = [name for name in ("psnr", "ssim", "lpips", "psnr_held") if name in result]
+    headers = [n.upper() if n != "psnr_held" else "PSNR, slots held still" for n in names]
+    lines = ["| step | " + " | ".join(headers) + " |", "| --- " * (len(names) + 1) + "|"]
     for step in range(result["horizon"]):
         lines.append(
             f"| {step + 1} | " + " | ".join(f"{result[n]['per_step'][step]:.3f}" for n in names) + " |"

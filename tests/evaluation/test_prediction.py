@@ -39,6 +39,22 @@ def test_every_frame_after_the_first_is_predicted_once(held_out):
     assert -1 <= result["ssim"]["mean"] <= 1
 
 
+def test_a_dynamics_model_that_predicts_no_motion_scores_as_the_slots_held_still(held_out):
+    torch.manual_seed(0)
+    policy, reader = trained_policy(), EpisodeReader(held_out)
+    head = policy.dynamics.head[1]  # its output is the residual update of the slots
+    with torch.no_grad():
+        head.bias.fill_(1.0)  # the slots drift at every step
+    moving = evaluate(policy, reader, horizon=3)
+    with torch.no_grad():
+        head.weight.zero_()  # no update: the slots stay as encoded
+        head.bias.zero_()
+    still = evaluate(policy, reader, horizon=3)
+    assert still["psnr"]["per_step"] == pytest.approx(still["psnr_held"]["per_step"])
+    assert moving["psnr_held"]["per_step"] == pytest.approx(still["psnr_held"]["per_step"])
+    assert moving["psnr"]["per_step"] != pytest.approx(moving["psnr_held"]["per_step"])
+
+
 def test_cli_reports_metrics_and_says_when_lpips_is_unavailable(held_out, tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "lpips", None)  # as on a machine without the package
     checkpoint = tmp_path / "ckpt"
@@ -47,7 +63,7 @@ def test_cli_reports_metrics_and_says_when_lpips_is_unavailable(held_out, tmp_pa
     args = ["--policy-path", str(checkpoint), "--dataset-root", str(held_out), "--horizon", "2"]
     main([*args, "--json", str(output)])
     out = capsys.readouterr().out
-    assert "| step | PSNR | SSIM |" in out and "| mean |" in out
+    assert "| step | PSNR | SSIM | PSNR, slots held still |" in out and "| mean |" in out
     assert "6 clips; LPIPS not computed: the `lpips` package is not installed" in out
     result = json.loads(output.read_text())
     assert result["clips"] == 6 and "lpips" not in result
