@@ -30,8 +30,8 @@ class Planner:
 
     It references the policy's modules and owns no parameters; with `config.planning_dtype` other than
     float32 it rolls out copies of the dynamics and prior in that dtype, which take the policy's weights at
-    the first plan after each `reset()` (so they follow the weights loaded before an episode). Each of the
-    B problems of a batch is planned independently of the others.
+    each `reset()` (so they follow the weights loaded before an episode). Each of the B problems of a batch
+    is planned independently of the others.
     """
 
     def __init__(
@@ -54,32 +54,29 @@ class Planner:
     def reset(self) -> None:
         """Forget the previous episode's warm start; planning-dtype copies take the policy's weights anew."""
         self._prev_mean: Tensor | None = None  # MPPI's last mean (B, H, A)
-        self._weights_current = False
-
-    def _planning_copies(self) -> tuple[ActionConditionedPredictor, SlotPolicy]:
-        """The modules planning rolls out: the policy's own, or copies in `planning_dtype` made once and
-        given the policy's weights at the first plan of each episode. Kept across episodes, with the passes
-        built on them, so that compiled passes compile once."""
-        dtype = getattr(torch, self.config.planning_dtype)
-        if self._planning_models is None:
-            if dtype == torch.float32:
-                self._planning_models = self._models
-            else:
-                # Copied outside inference mode: gradient MPC differentiates through these weights' uses.
-                with torch.inference_mode(False):
-                    self._planning_models = tuple(copy.deepcopy(m).to(dtype) for m in self._models)
-        elif not self._weights_current and dtype != torch.float32:
+        if self._planning_models not in (None, self._models):
             with torch.inference_mode(False), torch.no_grad():
                 for planning, module in zip(self._planning_models, self._models, strict=True):
                     planning.load_state_dict(module.state_dict())
-        self._weights_current = True
+
+    def _planning_copies(self) -> tuple[ActionConditionedPredictor, SlotPolicy]:
+        """The modules planning rolls out: the policy's own, or copies in `planning_dtype` made at the first
+        plan and given the policy's weights again at each `reset()`. Kept across episodes, with the passes
+        built on them, so that compiled passes compile once."""
+        dtype = getattr(torch, self.config.planning_dtype)
+        if self._planning_models is None and dtype == torch.float32:
+            self._planning_models = self._models
+        elif self._planning_models is None:
+            # Copied outside inference mode: gradient MPC differentiates through these weights' uses.
+            with torch.inference_mode(False):
+                self._planning_models = tuple(copy.deepcopy(m).to(dtype) for m in self._models)
         return self._planning_models
 
     @property
     def passes(self) -> PlanningPasses:
         """The rollouts planning is made of, on the planning modules (compiled with `compile_planner`)."""
-        dynamics, prior = self._planning_copies()
         if self._passes is None:
+            dynamics, prior = self._planning_copies()
             source = partial(self._initial_action, prior)
             self._passes = planning_passes(dynamics, source, self.clip, compile=self.config.compile_planner)
         return self._passes
