@@ -17,8 +17,10 @@ $(INSTALLED): pyproject.toml
 
 install: $(INSTALLED)
 
+# Test files run on TEST_WORKERS processes (pytest-xdist), each file on one of them.
+TEST_WORKERS ?= 2
 test: $(INSTALLED)
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 lint: $(INSTALLED)
 	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .

@@ -24,6 +24,7 @@ TINY_JOB = {
 
 
 @pytest.mark.slow
+@pytest.mark.longest
 def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     command = [sys.executable, "-m", "lerobot_slotmpc.pipeline", "--output", str(tmp_path)]
     command += [str(v) for item in TINY_JOB.items() for v in item]
