@@ -1,13 +1,19 @@
-"""Prediction quality of the dynamics model: PSNR, SSIM and (when its weights are on this machine) LPIPS.
+"""Prediction quality of the dynamics model: PSNR, SSIM and (when its weights are on this machine) LPIPS,
+and whether it uses its actions.
 
     python -m lerobot_slotmpc.evaluation.prediction --policy-path CKPT --dataset-root DIR [--horizon H]
 
 Each episode of the held-out LeRobotDataset is cut into clips of H + 1 frames that overlap by one frame
 (starts 0, H, 2H, ...), so every frame after an episode's first is predicted once. The first frame of a clip
 is parsed into slots, cOCVP rolls them out under the clip's recorded actions, and the decoded frames are
-compared with the real ones, per prediction step and on average. As a baseline, the first frame's slots
-held still (decoded without rolling out) are scored by PSNR against the same frames: a dynamics model that
-predicts no motion scores exactly that.
+compared with the real ones, per prediction step and on average. Three references bound these scores:
+SAVi's own decoding of the slots it tracks through the real clip (the best a dynamics model can score in
+pixels), the first frame's slots held still (a model that predicts no motion scores exactly that), and
+the rollout under another clip's actions. In slot space, the error against the tracked slots (cOCVP's
+training target) is reported for the rollout, the held slots and the other actions. `action_effect` is the
+rise of the slot error under another clip's actions, as a fraction of the held slots' error (how far the
+slots move): about 0 for a model that ignores its actions, about 1 for one whose every predicted change
+comes from them.
 """
 
 import argparse
@@ -75,64 +81,123 @@ def load_lpips(device: str):
 
 
 @torch.no_grad()
-def predict_clip(policy: SlotMPCPolicy, frames: Tensor, actions: Tensor) -> tuple[Tensor, Tensor]:
-    """Frames (B, H, 3, S, S) predicted from the first of `frames` (B, H + 1, ...) under `actions` (B, H, A),
-    and the first frame's slots decoded without rolling out, (B, 3, S, S)."""
-    slots = policy.scene.encode_frame(frames[:, 0])
-    predicted = policy.scene.decode(policy.dynamics.rollout(slots, actions)).image
-    return predicted.clamp(0, 1), policy.scene.decode(slots).image.clamp(0, 1)
+def predict_clip(policy: SlotMPCPolicy, frames: Tensor, actions: Tensor) -> Tensor:
+    """Frames (B, H, 3, S, S) predicted from the first of `frames` (B, H + 1, ...) under `actions` (B, H, A)."""
+    slots = policy.dynamics.rollout(policy.scene.encode_frame(frames[:, 0]), actions)
+    return policy.scene.decode(slots).image.clamp(0, 1)
 
 
+def slot_error(predicted: Tensor, target: Tensor) -> Tensor:
+    """Mean squared slot difference per clip and step of (B, H, N, D) slots -> (B, H)."""
+    return (predicted - target).pow(2).mean((-2, -1))
+
+
+def clip_starts(reader: EpisodeReader, horizon: int, max_clips: int | None) -> list[tuple[int, int]]:
+    """(episode, first step) of every clip, at most `max_clips`."""
+    starts = [
+        (episode, start)
+        for episode in range(reader.num_episodes)
+        for start in range(0, reader.length(episode) - horizon, horizon)
+    ]
+    return starts[:max_clips]
+
+
+def clip_scores(
+    policy: SlotMPCPolicy, clips: Tensor, actions: Tensor, other_actions: Tensor | None, metrics: dict
+) -> dict[str, Tensor]:
+    """Scores (B, H) of clips (B, H + 1, 3, S, S): `metrics` and the slot error of the rollout under the
+    clips' `actions` (B, H, A), and the references of the module docstring."""
+    batch, horizon = actions.shape[:2]
+    target = clips[:, 1:].flatten(0, 1)
+    tracked = policy.scene.encode_video(clips)  # what cOCVP is trained to predict
+    future, held = tracked[:, 1:], tracked[:, :1].expand_as(tracked[:, 1:])
+
+    def frame_scores(slots: Tensor, fns: dict, suffix: str = "") -> dict[str, Tensor]:
+        decoded = policy.scene.decode(slots).image.clamp(0, 1).flatten(0, 1)
+        return {name + suffix: fn(decoded, target).view(batch, horizon) for name, fn in fns.items()}
+
+    rollout = policy.dynamics.rollout(tracked[:, 0], actions)
+    scores = frame_scores(rollout, metrics) | frame_scores(future, {"psnr": psnr}, "_savi")
+    scores |= frame_scores(held, {"psnr": psnr}, "_held")
+    scores |= {"slot_error": slot_error(rollout, future), "slot_error_held": slot_error(held, future)}
+    if other_actions is not None:
+        other = policy.dynamics.rollout(tracked[:, 0], other_actions)
+        scores |= frame_scores(other, {"psnr": psnr}, "_other_actions")
+        scores["slot_error_other_actions"] = slot_error(other, future)
+    return scores
+
+
+@torch.no_grad()
 def evaluate(
     policy: SlotMPCPolicy, reader: EpisodeReader, horizon: int, max_clips: int | None = None
 ) -> dict:
-    """Mean PSNR / SSIM (/ LPIPS) per prediction step and overall on the clips of `reader`'s episodes, and
-    the PSNR of the first frame's slots held still (`psnr_held`)."""
+    """Per prediction step and on average over the clips of `reader`'s episodes: PSNR / SSIM (/ LPIPS) of
+    the predicted frames and the references (module docstring), slot errors, and the action effect."""
     if horizon < 1:
         raise ValueError(f"horizon must be at least 1, got {horizon}")
     reader.require_image_size(policy.config.image_size)
     splits = {episode["split"] for episode in episode_metadata(reader.root) or []}
     if "train" in splits:
         raise ValueError(f"{reader.root} is training data; measure prediction quality on a val or eval split")
+    starts = clip_starts(reader, horizon, max_clips)
+    if not starts:
+        raise ValueError(f"no episode of {reader.root} has the {horizon} steps one clip needs")
     device = next(policy.parameters()).device
     lpips_fn, lpips_note = load_lpips(str(device))
     metrics = {"psnr": psnr, "ssim": ssim} | ({"lpips": lpips_fn} if lpips_fn else {})
-    sums = {name: torch.zeros(horizon, dtype=torch.float64) for name in (*metrics, "psnr_held")}
-    clips = 0
-    for episode in range(reader.num_episodes):
+    actions = {episode: reader.actions(episode).to(device) for episode, _ in starts}
+    clip_actions = torch.stack([actions[episode][start : start + horizon] for episode, start in starts])
+    # Another clip's actions for every clip (half the clips away, so from another episode where there are two).
+    other_actions = clip_actions.roll(len(starts) // 2, dims=0) if len(starts) > 1 else None
+    references = ["psnr_savi", "psnr_held", "slot_error", "slot_error_held"]
+    references += ["psnr_other_actions", "slot_error_other_actions"] if other_actions is not None else []
+    sums = {name: torch.zeros(horizon, dtype=torch.float64) for name in (*metrics, *references)}
+    for episode in dict.fromkeys(episode for episode, _ in starts):
+        rows = [i for i, (e, _) in enumerate(starts) if e == episode]
         frames = reader.frames(episode).to(device)
-        actions = reader.actions(episode).to(device)
-        for start in range(0, len(frames) - horizon, horizon):
-            if max_clips is not None and clips >= max_clips:
-                break
-            predicted, held = predict_clip(
-                policy, frames[None, start : start + horizon + 1], actions[None, start : start + horizon]
-            )
-            target = frames[start + 1 : start + horizon + 1]
-            for name, fn in metrics.items():
-                sums[name] += fn(predicted[0], target).double().cpu()
-            sums["psnr_held"] += psnr(held.expand_as(target), target).double().cpu()
-            clips += 1
-    if clips == 0:
-        raise ValueError(f"no episode of {reader.root} has the {horizon} steps one clip needs")
-    result = {"clips": clips, "horizon": horizon, "lpips_note": lpips_note}
+        clips = torch.stack([frames[starts[i][1] : starts[i][1] + horizon + 1] for i in rows])
+        others = other_actions[rows] if other_actions is not None else None
+        for name, value in clip_scores(policy, clips, clip_actions[rows], others, metrics).items():
+            sums[name] += value.double().sum(0).cpu()
+    result = {"clips": len(starts), "horizon": horizon, "lpips_note": lpips_note}
     for name, total in sums.items():
-        per_step = (total / clips).tolist()
+        per_step = (total / len(starts)).tolist()
         result[name] = {"mean": math.fsum(per_step) / horizon, "per_step": per_step}
+    held_error = result["slot_error_held"]["mean"]
+    if other_actions is not None and held_error > 0:
+        lost = result["slot_error_other_actions"]["mean"] - result["slot_error"]["mean"]
+        result["action_effect"] = lost / held_error
     return result
 
 
+HEADERS = {
+    "psnr": "PSNR",
+    "ssim": "SSIM",
+    "lpips": "LPIPS",
+    "psnr_savi": "PSNR, SAVi reconstruction",
+    "psnr_held": "PSNR, slots held still",
+    "psnr_other_actions": "PSNR, another clip's actions",
+    "slot_error": "slot error",
+    "slot_error_held": "slot error, held still",
+    "slot_error_other_actions": "slot error, another clip's actions",
+}
+
+
 def format_result(result: dict) -> str:
-    """A Markdown table: one row per prediction step, then the mean."""
-    names = [name for name in ("psnr", "ssim", "lpips", "psnr_held") if name in result]
-    headers = [n.upper() if n != "psnr_held" else "PSNR, slots held still" for n in names]
-    lines = ["| step | " + " | ".join(headers) + " |", "| --- " * (len(names) + 1) + "|"]
+    """A Markdown table: one row per prediction step, then the mean; then the action effect."""
+    names = [name for name in HEADERS if name in result]
+    lines = ["| step | " + " | ".join(HEADERS[n] for n in names) + " |", "| --- " * (len(names) + 1) + "|"]
+    digits = {n: 5 if n.startswith("slot_error") else 3 for n in names}
     for step in range(result["horizon"]):
-        lines.append(
-            f"| {step + 1} | " + " | ".join(f"{result[n]['per_step'][step]:.3f}" for n in names) + " |"
-        )
-    lines.append("| mean | " + " | ".join(f"{result[n]['mean']:.3f}" for n in names) + " |")
+        values = [f"{result[n]['per_step'][step]:.{digits[n]}f}" for n in names]
+        lines.append(f"| {step + 1} | " + " | ".join(values) + " |")
+    lines.append("| mean | " + " | ".join(f"{result[n]['mean']:.{digits[n]}f}" for n in names) + " |")
     lines.append(f"{result['clips']} clips; " + (result["lpips_note"] or "LPIPS computed with AlexNet"))
+    if "action_effect" in result:
+        lines.append(
+            f"Action effect {result['action_effect']:.4f}: the slot error's rise under another clip's actions, "
+            "as a fraction of the error of the slots held still (about 0 when the dynamics ignores actions)."
+        )
     return "\n".join(lines)
 
 

@@ -142,7 +142,7 @@ def rollout_picture(
     """Real versus predicted frames of steps 1..horizon from frame 0, and their PSNR and SSIM per step."""
     if len(frames) <= horizon:
         raise ValueError(f"a rollout of horizon {horizon} needs more than {len(frames)} frames")
-    predicted, _ = predict_clip(policy, frames[None, : horizon + 1], actions[None, :horizon])
+    predicted = predict_clip(policy, frames[None, : horizon + 1], actions[None, :horizon])
     predicted, real = predicted[0], frames[1 : horizon + 1]
     return rollout_comparison(real, predicted), psnr(predicted, real), ssim(predicted, real)
 

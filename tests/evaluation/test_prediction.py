@@ -50,9 +50,35 @@ def test_a_dynamics_model_that_predicts_no_motion_scores_as_the_slots_held_still
         head.weight.zero_()  # no update: the slots stay as encoded
         head.bias.zero_()
     still = evaluate(policy, reader, horizon=3)
-    assert still["psnr"]["per_step"] == pytest.approx(still["psnr_held"]["per_step"])
-    assert moving["psnr_held"]["per_step"] == pytest.approx(still["psnr_held"]["per_step"])
-    assert moving["psnr"]["per_step"] != pytest.approx(moving["psnr_held"]["per_step"])
+    for name in ("psnr", "slot_error"):
+        assert still[name]["per_step"] == pytest.approx(still[f"{name}_held"]["per_step"])
+        assert moving[f"{name}_held"]["per_step"] == pytest.approx(still[f"{name}_held"]["per_step"])
+        assert moving[name]["per_step"] != pytest.approx(moving[f"{name}_held"]["per_step"])
+    assert still["action_effect"] == 0  # the rollout is the same under any actions
+
+
+def test_a_dynamics_model_exact_under_the_recorded_actions_scores_as_savi_with_action_effect_one(
+    held_out, monkeypatch
+):
+    policy, reader = trained_policy(), EpisodeReader(held_out)
+    tracked = {}
+
+    def encode_video(frames, prev_slots=None):  # keep the tracked slots to replay them as a rollout
+        tracked["slots"] = type(policy.scene).encode_video(policy.scene, frames, prev_slots)
+        tracked["rollouts"] = 0
+        return tracked["slots"]
+
+    def rollout(slots, actions):  # the clips' first rollout is under their recorded actions
+        slots, tracked["rollouts"] = tracked["slots"], tracked["rollouts"] + 1
+        return slots[:, 1:] if tracked["rollouts"] == 1 else slots[:, :1].expand_as(slots[:, 1:])
+
+    monkeypatch.setattr(policy.scene, "encode_video", encode_video)
+    monkeypatch.setattr(policy.dynamics, "rollout", rollout)
+    result = evaluate(policy, reader, horizon=3)
+    assert result["psnr"]["per_step"] == pytest.approx(result["psnr_savi"]["per_step"])
+    assert result["psnr_other_actions"]["per_step"] == pytest.approx(result["psnr_held"]["per_step"])
+    assert result["slot_error"]["mean"] == 0
+    assert result["action_effect"] == pytest.approx(1.0)
 
 
 def test_cli_reports_metrics_and_says_when_lpips_is_unavailable(held_out, tmp_path, capsys, monkeypatch):
@@ -63,7 +89,8 @@ def test_cli_reports_metrics_and_says_when_lpips_is_unavailable(held_out, tmp_pa
     args = ["--policy-path", str(checkpoint), "--dataset-root", str(held_out), "--horizon", "2"]
     main([*args, "--json", str(output)])
     out = capsys.readouterr().out
-    assert "| step | PSNR | SSIM | PSNR, slots held still |" in out and "| mean |" in out
+    assert "| step | PSNR | SSIM | PSNR, SAVi reconstruction | PSNR, slots held still |" in out
+    assert "| mean |" in out and "Action effect " in out
     assert "6 clips; LPIPS not computed: the `lpips` package is not installed" in out
     result = json.loads(output.read_text())
     assert result["clips"] == 6 and "lpips" not in result
