@@ -7,8 +7,8 @@ Each episode of the held-out LeRobotDataset is cut into clips of H + 1 frames th
 (starts 0, H, 2H, ...), so every frame after an episode's first is predicted once. The first frame of a clip
 is parsed into slots, cOCVP rolls them out under the clip's recorded actions, and the decoded frames are
 compared with the real ones, per prediction step and on average. Three references bound these scores:
-SAVi's own decoding of the slots it tracks through the real clip (the best a dynamics model can score in
-pixels), the first frame's slots held still (a model that predicts no motion scores exactly that), and
+SAVi's own decoding of the slots it tracks through the real clip (what a dynamics model that predicts
+those slots exactly scores; a blurrier prediction can score a higher PSNR), the first frame's slots held still (a model that predicts no motion scores exactly that), and
 the rollout under another clip's actions. In slot space, the error against the tracked slots (cOCVP's
 training target) is reported for the rollout, the held slots and the other actions. `action_effect` is the
 rise of the slot error under another clip's actions, as a fraction of the held slots' error (how far the
