@@ -20,7 +20,10 @@ objects. ``*_table_as_background`` scores treat the table as background too.
 
 Both are measured twice: with every frame encoded afresh (``encode_frame(frame)``) and with slots tracked
 recursively through each whole episode (``encode_frame(frame, prev_slots)``), as ``select_action`` tracks
-them. The last printed line is the result as one JSON object.
+them. As a reference (``*_fixed_masks``), the masks of the first measured frame, encoded afresh, are scored
+against every frame: what slot masks that ignore the image score on these mostly static scenes. Scores
+near it mean the masks are a fixed layout, not objects found in each frame. The last printed line is the
+result as one JSON object.
 """
 
 import argparse
@@ -111,13 +114,16 @@ def decomposition_metrics(episodes: EncodedEpisodes) -> dict:
     """FG-ARI, mBO and per-object IoU of encoded episodes of a dataset with object masks, tracked and
     afresh; definitions in the module docstring."""
     names = mask_names(episodes.reader)
-    tables: dict[str, list[Tensor]] = {"": [], "_tracked": []}
+    tables: dict[str, list[Tensor]] = {"": [], "_tracked": [], "_fixed_masks": []}
+    first_masks = None
     for episode in range(episodes.count):
         slots = episodes.slots(episode)
         true_ids = episodes.reader.column(episode, MASKS_KEY).to(episodes.device)  # (T, H, W)
-        for suffix, tables_of in tables.items():
-            masks = decoded(episodes.scene, slots["tracked" if suffix else "afresh"], "slot_masks")[:, :, 0]
-            tables_of.append(contingency(true_ids, masks, len(names)))
+        masks = {kind: decoded(episodes.scene, slots[kind], "slot_masks")[:, :, 0] for kind in slots}
+        first_masks = masks["afresh"][:1] if first_masks is None else first_masks
+        masks["fixed"] = first_masks.expand_as(masks["afresh"])
+        for suffix, kind in (("", "afresh"), ("_tracked", "tracked"), ("_fixed_masks", "fixed")):
+            tables[suffix].append(contingency(true_ids, masks[kind], len(names)))
     variants = {"": [names.index(BACKGROUND)]}
     if TABLE in names:
         variants["_table_as_background"] = [names.index(BACKGROUND), names.index(TABLE)]
@@ -155,7 +161,11 @@ def format_result(result: dict) -> str:
         ["FG-ARI, table as background", "mBO, table as background"] * (len(variants) > 1)
     )
     lines = ["| slots | " + " | ".join(header) + " |", "| --- " * (len(header) + 1) + "|"]
-    for suffix, label in (("", "encoded afresh"), ("_tracked", "tracked through episodes")):
+    for suffix, label in (
+        ("", "encoded afresh"),
+        ("_tracked", "tracked through episodes"),
+        ("_fixed_masks", "first frame's masks for every frame (reference)"),
+    ):
         scores = [result[f"{name}{suffix}{variant}"] for variant in variants for name in ("fg_ari", "mbo")]
         lines.append(f"| {label} | " + " | ".join("n/a" if v is None else f"{v:.3f}" for v in scores) + " |")
     lines.append(

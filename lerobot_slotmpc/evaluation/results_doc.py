@@ -221,6 +221,7 @@ def decomposition_row(entry: dict, base: Path) -> str:
         entry["lever"],
         entry["training"],
         *(score(scores[key]) for key in ("fg_ari", "mbo", "fg_ari_tracked", "mbo_tracked")),
+        f"{score(scores['fg_ari_fixed_masks'])} / {score(scores['mbo_fixed_masks'])}",
         f"{drift['slot_norm_tracked'][0]:.1f} / {drift['slot_norm_tracked'][-1]:.1f}",
         f"{drift['error_tracked'][-1]:.4f} / {drift['error_afresh'][-1]:.4f}",
         str(scores["frames"]),
@@ -231,7 +232,8 @@ def decomposition_row(entry: dict, base: Path) -> str:
 def decomposition_section(entries: list[dict], base: Path) -> list[str]:
     header = (
         "| checkpoint | lever | training | FG-ARI | mBO | FG-ARI tracked | mBO tracked | "
-        "slot norm tracked, first / last step | error tracked / afresh, last step | frames |"
+        "FG-ARI / mBO, first frame's masks | slot norm tracked, first / last step | "
+        "error tracked / afresh, last step | frames |"
     )
     table = [header, "| --- " * (header.count("|") - 1) + "|"]
     return [
@@ -240,7 +242,8 @@ def decomposition_section(entries: list[dict], base: Path) -> list[str]:
         "FG-ARI and mBO of the hard slot masks against the simulator's object masks "
         "(`python -m lerobot_slotmpc.evaluation.decomposition`; background is the static scenery, the table "
         "counts as an object), for every frame encoded afresh and for slots tracked through whole episodes "
-        "as `select_action` tracks them. Drift (`python -m lerobot_slotmpc.evaluation.tracking`): the mean "
+        "as `select_action` tracks them; as a reference, the first frame's masks scored against every frame "
+        "(what masks that ignore the image score). Drift (`python -m lerobot_slotmpc.evaluation.tracking`): the mean "
         "slot norm at the first and last step of the episodes, and the reconstruction error (mean squared, "
         "pixels in [0, 1]) at the last step, tracked against encoded afresh.",
     ]

@@ -55,6 +55,21 @@ def test_uniform_masks_score_chance_and_only_foreground_pixels_count():
     assert (mbo(ids, merged, [0, 1, 2]) == 1).all()
 
 
+def test_masks_that_ignore_the_image_score_as_the_first_frame_s_masks(metaworld_eval, monkeypatch):
+    policy = trained_policy()
+    scene = policy.scene
+    reference = decomposition_metrics(EncodedEpisodes.of_policy(policy, metaworld_eval, 1))
+    assert reference["fg_ari"] != pytest.approx(
+        reference["fg_ari_fixed_masks"]
+    )  # these masks follow the image
+    monkeypatch.setattr(scene, "encode_frame", lambda frame, prev_slots=None: scene.first_slots(len(frame)))
+    static = decomposition_metrics(EncodedEpisodes.of_policy(policy, metaworld_eval, 1))
+    for suffix in ("", "_tracked"):
+        assert static[f"fg_ari{suffix}"] == pytest.approx(static["fg_ari_fixed_masks"])
+        assert static[f"mbo{suffix}"] == pytest.approx(static["mbo_fixed_masks"])
+    assert static["fg_ari_fixed_masks"] != pytest.approx(reference["fg_ari_fixed_masks"])
+
+
 def test_a_dataset_without_masks_names_the_builder_flag(tmp_path):
     root = write_synthetic_dataset(tmp_path / "data", episodes=1, length=3)
     with pytest.raises(ValueError, match=r"has no object masks .*rebuild it with .*--masks"):
@@ -66,6 +81,7 @@ def test_cli_measures_a_checkpoint_on_a_masked_eval_split(metaworld_eval, tiny_c
     last = capsys.readouterr().out.strip().splitlines()[-1]
     result = json.loads(last)
     assert {"fg_ari", "mbo", "fg_ari_tracked", "mbo_tracked", "per_object_iou", "frames"} <= set(result)
+    assert {"fg_ari_fixed_masks", "mbo_fixed_masks"} <= set(result)
     assert result["frames"] == EpisodeReader(metaworld_eval).length(0)
     for key in ("fg_ari", "fg_ari_tracked"):
         assert -1 <= result[key] <= 1
