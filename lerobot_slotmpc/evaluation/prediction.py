@@ -8,12 +8,12 @@ Each episode of the held-out LeRobotDataset is cut into clips of H + 1 frames th
 is parsed into slots, cOCVP rolls them out under the clip's recorded actions, and the decoded frames are
 compared with the real ones, per prediction step and on average. Three references bound these scores:
 SAVi's own decoding of the slots it tracks through the real clip (what a dynamics model that predicts
-those slots exactly scores; a blurrier prediction can score a higher PSNR), the first frame's slots held still (a model that predicts no motion scores exactly that), and
-the rollout under another clip's actions. In slot space, the error against the tracked slots (cOCVP's
-training target) is reported for the rollout, the held slots and the other actions. `action_effect` is the
-rise of the slot error under another clip's actions, as a fraction of the held slots' error (how far the
-slots move): about 0 for a model that ignores its actions, about 1 for one whose every predicted change
-comes from them.
+those slots exactly scores; a blurrier prediction can score a higher PSNR), the first frame's slots held
+still (a model that predicts no motion scores exactly that), and the rollout under another clip's actions.
+In slot space, the error against the tracked slots (cOCVP's training target) is reported for the rollout,
+the held slots and the other actions. `action_effect` is the rise of the slot error under another clip's
+actions, as a fraction of the held slots' error (how far the slots move): about 0 for a model that ignores
+its actions, about 1 for one whose every predicted change comes from them.
 """
 
 import argparse
@@ -82,7 +82,8 @@ def load_lpips(device: str):
 
 @torch.no_grad()
 def predict_clip(policy: SlotMPCPolicy, frames: Tensor, actions: Tensor) -> Tensor:
-    """Frames (B, H, 3, S, S) predicted from the first of `frames` (B, H + 1, ...) under `actions` (B, H, A)."""
+    """Frames (B, H, 3, S, S) predicted from the first of `frames` (B, H + 1, ...) under `actions`
+    (B, H, A)."""
     slots = policy.dynamics.rollout(policy.scene.encode_frame(frames[:, 0]), actions)
     return policy.scene.decode(slots).image.clamp(0, 1)
 
@@ -113,12 +114,14 @@ def clip_scores(
     future, held = tracked[:, 1:], tracked[:, :1].expand_as(tracked[:, 1:])
 
     def frame_scores(slots: Tensor, fns: dict, suffix: str = "") -> dict[str, Tensor]:
-        decoded = policy.scene.decode(slots).image.clamp(0, 1).flatten(0, 1)
+        """`fns` of the frames decoded from slots (B, H or 1, N, D); one step is decoded once for all H."""
+        decoded = policy.scene.decode(slots).image.clamp(0, 1)
+        decoded = decoded.expand(batch, horizon, *decoded.shape[2:]).flatten(0, 1)
         return {name + suffix: fn(decoded, target).view(batch, horizon) for name, fn in fns.items()}
 
     rollout = policy.dynamics.rollout(tracked[:, 0], actions)
     scores = frame_scores(rollout, metrics) | frame_scores(future, {"psnr": psnr}, "_savi")
-    scores |= frame_scores(held, {"psnr": psnr}, "_held")
+    scores |= frame_scores(tracked[:, :1], {"psnr": psnr}, "_held")
     scores |= {"slot_error": slot_error(rollout, future), "slot_error_held": slot_error(held, future)}
     if other_actions is not None:
         other = policy.dynamics.rollout(tracked[:, 0], other_actions)
@@ -147,7 +150,7 @@ def evaluate(
     metrics = {"psnr": psnr, "ssim": ssim} | ({"lpips": lpips_fn} if lpips_fn else {})
     actions = {episode: reader.actions(episode).to(device) for episode, _ in starts}
     clip_actions = torch.stack([actions[episode][start : start + horizon] for episode, start in starts])
-    # Another clip's actions for every clip (half the clips away, so from another episode where there are two).
+    # Another clip's actions for every clip: half the clips away, so from another episode where there are two.
     other_actions = clip_actions.roll(len(starts) // 2, dims=0) if len(starts) > 1 else None
     references = ["psnr_savi", "psnr_held", "slot_error", "slot_error_held"]
     references += ["psnr_other_actions", "slot_error_other_actions"] if other_actions is not None else []
@@ -195,8 +198,9 @@ def format_result(result: dict) -> str:
     lines.append(f"{result['clips']} clips; " + (result["lpips_note"] or "LPIPS computed with AlexNet"))
     if "action_effect" in result:
         lines.append(
-            f"Action effect {result['action_effect']:.4f}: the slot error's rise under another clip's actions, "
-            "as a fraction of the error of the slots held still (about 0 when the dynamics ignores actions)."
+            f"Action effect {result['action_effect']:.4f}: the slot error's rise under another clip's "
+            "actions, as a fraction of the error of the slots held still (about 0 when the dynamics ignores "
+            "actions)."
         )
     return "\n".join(lines)
 

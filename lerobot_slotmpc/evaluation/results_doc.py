@@ -142,8 +142,8 @@ def rollout_picture(
     """Real versus predicted frames of steps 1..horizon from frame 0, and their PSNR and SSIM per step."""
     if len(frames) <= horizon:
         raise ValueError(f"a rollout of horizon {horizon} needs more than {len(frames)} frames")
-    predicted = predict_clip(policy, frames[None, : horizon + 1], actions[None, :horizon])
-    predicted, real = predicted[0], frames[1 : horizon + 1]
+    predicted = predict_clip(policy, frames[None, : horizon + 1], actions[None, :horizon])[0]
+    real = frames[1 : horizon + 1]
     return rollout_comparison(real, predicted), psnr(predicted, real), ssim(predicted, real)
 
 
@@ -243,9 +243,9 @@ def decomposition_section(entries: list[dict], base: Path) -> list[str]:
         "(`python -m lerobot_slotmpc.evaluation.decomposition`; background is the static scenery, the table "
         "counts as an object), for every frame encoded afresh and for slots tracked through whole episodes "
         "as `select_action` tracks them; as a reference, the first frame's masks scored against every frame "
-        "(what masks that ignore the image score). Drift (`python -m lerobot_slotmpc.evaluation.tracking`): the mean "
-        "slot norm at the first and last step of the episodes, and the reconstruction error (mean squared, "
-        "pixels in [0, 1]) at the last step, tracked against encoded afresh.",
+        "(what masks that ignore the image score). Drift (`python -m lerobot_slotmpc.evaluation.tracking`): "
+        "the mean slot norm at the first and last step of the episodes, and the reconstruction error (mean "
+        "squared, pixels in [0, 1]) at the last step, tracked against encoded afresh.",
     ]
 
 

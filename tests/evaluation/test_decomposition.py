@@ -59,9 +59,8 @@ def test_masks_that_ignore_the_image_score_as_the_first_frame_s_masks(metaworld_
     policy = trained_policy()
     scene = policy.scene
     reference = decomposition_metrics(EncodedEpisodes.of_policy(policy, metaworld_eval, 1))
-    assert reference["fg_ari"] != pytest.approx(
-        reference["fg_ari_fixed_masks"]
-    )  # these masks follow the image
+    # these masks follow the image
+    assert reference["fg_ari"] != pytest.approx(reference["fg_ari_fixed_masks"])
     monkeypatch.setattr(scene, "encode_frame", lambda frame, prev_slots=None: scene.first_slots(len(frame)))
     static = decomposition_metrics(EncodedEpisodes.of_policy(policy, metaworld_eval, 1))
     for suffix in ("", "_tracked"):
