@@ -81,6 +81,9 @@ class SlotMPCConfig(GoalImageConfig):
     # toward the simulator object mask matched to it (per-pixel object ids under `segmentation_key`,
     # recorded by `python -m dataset_builders ... --masks`). Planning still needs only camera frames.
     savi_mask_loss_weight: float = 0.0
+    # The same loss on Slot Attention's last attention over the encoder's feature grid (SAVi only): it
+    # teaches the corrector to assign each frame's pixels to objects, not only the decoder to draw them.
+    savi_attention_mask_loss_weight: float = 0.0
     segmentation_key: str = "observation.segmentation"
 
     # --- Optimisation (Adam; the paper's per-stage settings).
@@ -144,8 +147,14 @@ class SlotMPCConfig(GoalImageConfig):
             ):
                 require_choice(name, value, choices)
             self._check_planner_sizes()
-            if self.savi_mask_loss_weight < 0:
-                raise ValueError(f"savi_mask_loss_weight must be >= 0, got {self.savi_mask_loss_weight}.")
+            for name in ("savi_mask_loss_weight", "savi_attention_mask_loss_weight"):
+                if getattr(self, name) < 0:
+                    raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}.")
+            if self.savi_attention_mask_loss_weight and self.scene_model != "savi":
+                raise ValueError(
+                    f"savi_attention_mask_loss_weight supervises Slot Attention, which scene_model "
+                    f"'{self.scene_model}' does not have: use scene_model=savi or set the weight to 0."
+                )
 
     def _check_planner_sizes(self) -> None:
         if self.gradient_iterations < 0:

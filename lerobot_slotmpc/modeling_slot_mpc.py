@@ -190,22 +190,35 @@ class SlotMPCPolicy(PreTrainedPolicy):
         return loss, {"action_loss": loss.item()}
 
     def _savi_loss(self, batch, frames, valid) -> tuple[Tensor, dict[str, float]]:
-        """Reconstruction of the clip, plus the weakly supervised mask loss when it is switched on."""
-        decoded = self.scene.decode(self.scene.encode_video(frames))
+        """Reconstruction of the clip, plus the weakly supervised mask losses that are switched on."""
+        mask_weight = self.config.savi_mask_loss_weight
+        attention_weight = self.config.savi_attention_mask_loss_weight
+        if attention_weight:
+            slots, attention = self.scene.attend_video(frames)
+        else:
+            slots, attention = self.scene.encode_video(frames), None
+        decoded = self.scene.decode(slots)
         loss = masked_mse(decoded.image, frames, valid)
         info = {"reconstruction_loss": loss.item()}
-        weight, key = self.config.savi_mask_loss_weight, self.config.segmentation_key
-        if weight:
-            if key not in batch:
-                raise KeyError(
-                    f"savi_mask_loss_weight={weight} needs per-pixel object masks under '{key}', but the batch "
-                    "has none. Build the training dataset with `python -m dataset_builders ... --masks`, or "
-                    "set --policy.savi_mask_loss_weight=0."
-                )
-            mask_loss = matched_mask_nll(decoded.slot_masks, batch[key], valid)
-            loss = loss + weight * mask_loss
-            info["mask_loss"] = mask_loss.item()
+        for name, weight, masks in (
+            ("mask_loss", mask_weight, decoded.slot_masks),
+            ("attention_mask_loss", attention_weight, attention),
+        ):
+            if weight:
+                mask_loss = matched_mask_nll(masks, self._object_ids(batch, f"savi_{name}_weight"), valid)
+                loss = loss + weight * mask_loss
+                info[name] = mask_loss.item()
         return loss, info
+
+    def _object_ids(self, batch, weight_name: str) -> Tensor:
+        key = self.config.segmentation_key
+        if key not in batch:
+            raise KeyError(
+                f"{weight_name}={getattr(self.config, weight_name)} needs per-pixel object masks under '{key}', "
+                "but the batch has none. Build the training dataset with `python -m dataset_builders ... "
+                f"--masks`, or set --policy.{weight_name}=0."
+            )
+        return batch[key]
 
     def _dynamics_loss(self, slots, actions, frames, valid) -> tuple[Tensor, dict[str, float]]:
         """Roll cOCVP out from the first frame's slots; compare predicted slots and their decoded frames."""

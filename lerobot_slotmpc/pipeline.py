@@ -35,6 +35,8 @@ from .evaluation import decomposition as decomposition_metric, report
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
+# SAVi loss weights that train on simulator object masks.
+MASK_LOSS_WEIGHTS = ("savi_mask_loss_weight", "savi_attention_mask_loss_weight")
 TRAINING_DATA = {"savi": "random", "dynamics": "random", "policy": "expert", "gcbc": "expert"}
 
 
@@ -106,10 +108,11 @@ class Job:
         return self.out / "logs"
 
     @property
-    def mask_supervised(self) -> bool:
-        """Whether the profile's SAVi trains with simulator object masks (then the random data records them)."""
+    def mask_losses(self) -> list[str]:
+        """The weights of the profile's SAVi losses on simulator object masks that are switched on (then the
+        random data records the masks)."""
         policy = yaml.safe_load((self.configs / "savi.yaml").read_text())["policy"]
-        return policy.get("savi_mask_loss_weight", 0) > 0
+        return [name for name in MASK_LOSS_WEIGHTS if policy.get(name, 0) > 0]
 
 
 @dataclass(frozen=True)
@@ -148,7 +151,7 @@ def build_dataset(job: Job, kind: str, split: str, episodes: int) -> Step:
     command = [str(BIN / "python"), "-m", "dataset_builders", job.suite, "--task", job.task, "--kind", kind]
     command += ["--split", split, "--episodes", str(episodes), "--root", str(root)]
     command += ["--workers", str(min(os.cpu_count() or 1, 8))]
-    if kind == "random" and job.mask_supervised:
+    if kind == "random" and job.mask_losses:
         command.append("--masks")
     return run(f"build {kind} {split} data", command, root / "meta" / "info.json", job.logs)
 
@@ -275,7 +278,9 @@ def main(argv: list[str] | None = None) -> None:
         checkpoint, training = models["slot_mpc"]
         entry = {"label": job.task, "checkpoint": str(checkpoint), "dataset_root": str(job.data / "eval")}
         figures.append(entry)
-        lever = "simulator object masks (savi_mask_loss_weight)" if job.mask_supervised else "unsupervised"
+        lever = (
+            f"simulator object masks ({', '.join(job.mask_losses)})" if job.mask_losses else "unsupervised"
+        )
         savi_minutes = training[0].seconds / 60
         decomposition.append(
             entry | {"lever": lever, "training": f"SAVi {savi_minutes:.0f} min, {hardware()}"}

@@ -2,8 +2,9 @@
 
 Each ground-truth object of a frame is matched to one slot (Hungarian, on the objects' mean negative log
 mask probability), and the loss is that matched negative log probability, averaged over matched objects.
-With more objects than slots the objects that fit worst stay unmatched and unsupervised. Only training
-uses it: a trained model still needs nothing but camera frames.
+With more objects than slots the objects that fit worst stay unmatched and unsupervised. The masks can be
+the decoder's or Slot Attention's (on the coarser feature grid: the object ids are resized to the masks'
+grid, nearest pixel). Only training uses it: a trained model still needs nothing but camera frames.
 """
 
 import numpy as np
@@ -17,9 +18,14 @@ def matched_mask_nll(slot_masks: Tensor, object_ids: Tensor, valid: Tensor, eps:
 
     Args:
         slot_masks: (B, T, N, 1, H, W) slot masks summing to 1 over N.
-        object_ids: (B, T, H, W) integer object id per pixel (ids index a fixed list of objects).
+        object_ids: (B, T, H', W') integer object id per pixel (ids index a fixed list of objects), resized
+            to (H, W) by the nearest pixel if they differ.
         valid: (B, T) bool, the frames that count.
     """
+    if object_ids.shape[-2:] != slot_masks.shape[-2:]:
+        object_ids = torch.nn.functional.interpolate(
+            object_ids.float(), size=slot_masks.shape[-2:], mode="nearest-exact"
+        )
     masks = slot_masks.flatten(0, 1).flatten(-3)  # (F, N, H*W)
     ids = object_ids.flatten(0, 1).flatten(-2).long()  # (F, H*W)
     one_hot = torch.nn.functional.one_hot(ids).to(masks.dtype).transpose(1, 2)  # (F, K, H*W)

@@ -43,18 +43,20 @@ class SlotAttention(nn.Module):
         self.gru = nn.GRUCell(slot_dim, slot_dim)
         self.mlp = nn.Sequential(nn.Linear(slot_dim, mlp_dim), nn.ReLU(), nn.Linear(mlp_dim, slot_dim))
 
-    def forward(self, slots: Tensor, inputs: Tensor, iterations: int) -> Tensor:
-        """Refine `slots` (B, N, D) against `inputs` (B, L, input_dim) for `iterations` steps."""
+    def forward(self, slots: Tensor, inputs: Tensor, iterations: int) -> tuple[Tensor, Tensor]:
+        """Refine `slots` (B, N, D) against `inputs` (B, L, input_dim) for `iterations` steps; returns them
+        and the last step's attention (B, N, L), which sums to 1 over the slots at every location."""
         inputs = self.norm_inputs(inputs)
         b, n, d = slots.shape
         for _ in range(iterations):
             queries = self.to_q(self.norm_slots(slots)) @ self.to_k.weight  # (B, N, input_dim)
             logits = queries @ inputs.transpose(1, 2) * self.scale  # (B, N, L)
-            attn = logits.softmax(dim=1) + self.eps
-            pooled = (attn / attn.sum(dim=-1, keepdim=True)) @ inputs  # weighted mean over locations
+            attn = logits.softmax(dim=1)
+            weights = attn + self.eps
+            pooled = (weights / weights.sum(dim=-1, keepdim=True)) @ inputs  # weighted mean over locations
             slots = self.gru(self.to_v(pooled).reshape(-1, d), slots.reshape(-1, d)).view(b, n, d)
             slots = slots + self.mlp(self.norm_mlp(slots))
-        return slots
+        return slots, attn
 
 
 class ConvEncoder(nn.Module):
@@ -67,6 +69,7 @@ class ConvEncoder(nn.Module):
     def __init__(self, image_size: int, channels: int, num_layers: int, out_dim: int, downsample: int = 1):
         super().__init__()
         strided = power_of_two_exponent("encoder downsample", downsample)
+        self.grid_size = image_size // downsample
         if strided > num_layers or image_size % downsample:
             raise ValueError(
                 f"encoder downsample {downsample} needs at least {strided} encoder layers and an image size "
@@ -80,8 +83,7 @@ class ConvEncoder(nn.Module):
             if i < num_layers - 1:
                 layers.append(nn.ReLU())
         self.cnn = nn.Sequential(*layers)
-        size = image_size // downsample
-        self.pos = PositionEmbedding(channels, size, size)
+        self.pos = PositionEmbedding(channels, self.grid_size, self.grid_size)
         self.mlp = nn.Sequential(
             nn.LayerNorm(channels), nn.Linear(channels, out_dim), nn.ReLU(), nn.Linear(out_dim, out_dim)
         )
@@ -195,10 +197,28 @@ class SAVi(SceneModel):
         )
 
     def encode_frame(self, frame: Tensor, prev_slots: Tensor | None = None) -> Tensor:
+        return self.attend_frame(frame, prev_slots)[0]
+
+    def attend_frame(self, frame: Tensor, prev_slots: Tensor | None = None) -> tuple[Tensor, Tensor]:
+        """The slots (B, N, D) of `frame` and the corrector's last attention (B, N, 1, h, w) over the
+        encoder's feature grid: which slot each location was assigned to."""
         features = self.encoder(frame)
         if prev_slots is None:
-            return self.corrector(self.first_slots(frame.shape[0]), features, self.first_iterations)
-        return self.corrector(self.transition(prev_slots), features, self.iterations)
+            slots, attn = self.corrector(self.first_slots(frame.shape[0]), features, self.first_iterations)
+        else:
+            slots, attn = self.corrector(self.transition(prev_slots), features, self.iterations)
+        grid = self.encoder.grid_size
+        return slots, attn.view(*attn.shape[:2], 1, grid, grid)
+
+    def attend_video(self, frames: Tensor) -> tuple[Tensor, Tensor]:
+        """Slots (B, T, N, D) of a clip (B, T, 3, H, W), tracked from its first frame, and the attention
+        (B, T, N, 1, h, w) of each frame."""
+        slots, attention, prev_slots = [], [], None
+        for t in range(frames.shape[1]):
+            prev_slots, attn = self.attend_frame(frames[:, t], prev_slots)
+            slots.append(prev_slots)
+            attention.append(attn)
+        return torch.stack(slots, dim=1), torch.stack(attention, dim=1)
 
     def first_slots(self, batch_size: int) -> Tensor:
         """The slots (B, N, D) that Slot Attention refines on a video's first frame."""

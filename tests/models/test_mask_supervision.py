@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from lerobot_slotmpc import SlotMPCPolicy
+from lerobot_slotmpc.config_errors import ConfigError
 from lerobot_slotmpc.models.mask_supervision import matched_mask_nll
 from tests.policy.helpers import tiny_config
 
@@ -16,6 +17,13 @@ VALID = torch.ones(1, 1, dtype=torch.bool)
 def masks_of(ids: torch.Tensor, order: list[int]) -> torch.Tensor:
     """Hard slot masks (1, 1, N, 1, H, W): slot n covers object `order[n]`."""
     return torch.stack([(ids == k).float() for k in order], dim=2)[:, :, :, None]
+
+
+def halves_ids() -> torch.Tensor:
+    """Object ids (2, 3, 64, 64) of clips whose left and right halves are two objects."""
+    ids = torch.zeros(2, 3, 64, 64, dtype=torch.uint8)
+    ids[..., 32:] = 1
+    return ids
 
 
 def test_perfect_masks_give_zero_in_any_slot_order():
@@ -47,12 +55,39 @@ def test_invalid_frames_do_not_count_and_the_loss_has_a_gradient():
     assert logits.grad[:, 0].abs().sum() > 0 and logits.grad[:, 1].abs().sum() == 0
 
 
+def test_object_ids_at_a_finer_resolution_are_resized_to_the_masks():
+    fine_ids = IDS.repeat_interleave(2, dim=-1).repeat_interleave(2, dim=-2)  # (1, 1, 8, 8)
+    masks = masks_of(IDS, [2, 0, 1]).clamp(min=1e-3).softmax(dim=2)
+    torch.testing.assert_close(matched_mask_nll(masks, fine_ids, VALID), matched_mask_nll(masks, IDS, VALID))
+
+
 def test_savi_stage_adds_the_mask_loss_and_names_the_builder_flag_when_masks_are_missing():
     policy = SlotMPCPolicy(tiny_config(savi_mask_loss_weight=0.5, encoder_downsample=2))
     frames = torch.rand(2, 3, 3, 64, 64)
-    ids = torch.zeros(2, 3, 64, 64, dtype=torch.uint8)
-    ids[..., 32:] = 1
-    loss, info = policy.forward({"observation.image": frames, "observation.segmentation": ids})
+    loss, info = policy.forward({"observation.image": frames, "observation.segmentation": halves_ids()})
     torch.testing.assert_close(loss, torch.tensor(info["reconstruction_loss"] + 0.5 * info["mask_loss"]))
     with pytest.raises(KeyError, match="'observation.segmentation'.*--masks"):
         policy.forward({"observation.image": frames})
+
+
+def test_attention_mask_loss_supervises_slot_attention_on_the_feature_grid():
+    policy = SlotMPCPolicy(tiny_config(savi_attention_mask_loss_weight=2.0, encoder_downsample=2))
+    frames = torch.rand(2, 3, 3, 64, 64)
+    loss, info = policy.forward({"observation.image": frames, "observation.segmentation": halves_ids()})
+    assert "mask_loss" not in info
+    torch.testing.assert_close(
+        loss, torch.tensor(info["reconstruction_loss"] + 2.0 * info["attention_mask_loss"])
+    )
+    slots, attention = policy.scene.attend_video(frames)
+    assert attention.shape == (2, 3, policy.config.num_slots, 1, 32, 32)
+    torch.testing.assert_close(attention.sum(dim=2), torch.ones(2, 3, 1, 32, 32))
+    torch.testing.assert_close(slots, policy.scene.encode_video(frames))
+    loss.backward()
+    assert policy.scene.corrector.to_q.weight.grad.abs().sum() > 0
+    with pytest.raises(KeyError, match="savi_attention_mask_loss_weight=2.0.*--masks"):
+        policy.forward({"observation.image": frames})
+
+
+def test_attention_mask_loss_needs_slot_attention():
+    with pytest.raises(ConfigError, match="scene_model 'autoencoder'"):
+        tiny_config(scene_model="autoencoder", savi_attention_mask_loss_weight=1.0)

@@ -42,7 +42,10 @@ def test_slot_attention_is_permutation_equivariant():
     attention = SlotAttention(DIM, 8, 32)
     slots, inputs = torch.randn(3, SLOTS, DIM), torch.randn(3, 50, 8)
     perm = torch.randperm(SLOTS)
-    torch.testing.assert_close(attention(slots[:, perm], inputs, 3), attention(slots, inputs, 3)[:, perm])
+    permuted, permuted_attn = attention(slots[:, perm], inputs, 3)
+    expected, expected_attn = attention(slots, inputs, 3)
+    torch.testing.assert_close(permuted, expected[:, perm])
+    torch.testing.assert_close(permuted_attn, expected_attn[:, perm])
 
 
 def test_slot_attention_equals_attention_over_projected_locations():
@@ -54,11 +57,14 @@ def test_slot_attention_equals_attention_over_projected_locations():
     keys, values = attention.to_k(normed), attention.to_v(normed)
     for _ in range(3):
         logits = attention.to_q(attention.norm_slots(expected)) @ keys.transpose(1, 2) * attention.scale
-        weights = logits.softmax(dim=1) + attention.eps
+        expected_attn = logits.softmax(dim=1)
+        weights = expected_attn + attention.eps
         updates = (weights / weights.sum(dim=-1, keepdim=True)) @ values
         expected = attention.gru(updates.flatten(0, 1), expected.flatten(0, 1)).view_as(expected)
         expected = expected + attention.mlp(attention.norm_mlp(expected))
-    torch.testing.assert_close(attention(slots, inputs, 3), expected)
+    refined, attn = attention(slots, inputs, 3)
+    torch.testing.assert_close(refined, expected)
+    torch.testing.assert_close(attn, expected_attn)
 
 
 def test_predictor_is_permutation_equivariant():
