@@ -75,6 +75,11 @@ class SlotMPCConfig(GoalImageConfig):
     savi_frames: int = 8
     dynamics_horizon: int = 8  # predicted frames after one seed frame
     policy_frames: int = 4
+    # Frames SAVi tracks before each dynamics and policy training clip (the dataset's earlier frames; the
+    # first frame repeated at an episode's start), so that these stages learn from slots past SAVi's
+    # first-frame transient, as select_action's slots tracked from the episode's start are. 0: each clip is
+    # parsed from its own first frame, as in the paper.
+    slot_burn_in: int = 0
     image_loss_weight: float = 1.0
     slot_loss_weight: float = 1.0
     # Weak supervision, off in the paper: weight of an auxiliary SAVi loss that pulls each slot's mask
@@ -96,6 +101,10 @@ class SlotMPCConfig(GoalImageConfig):
 
     # --- Planning in `select_action`.
     planner: str = "gradient"
+    # How select_action parses the goal image: 0, on its own once per episode (the paper's); k > 0, fed k times
+    # to SAVi's tracker from the current slots at every step, so that goal slots and predicted slots share the
+    # tracking state (the planning horizon is the natural k).
+    goal_tracking_steps: int = 0
     plan_init: str = "policy"  # the policy prior rolled out through the dynamics, or zeros
     objective: str = "slot_l2"
     # The objective's reduction over matched slots and their features: "sum" (the paper's squared norm) or
@@ -157,8 +166,9 @@ class SlotMPCConfig(GoalImageConfig):
                 )
 
     def _check_planner_sizes(self) -> None:
-        if self.gradient_iterations < 0:
-            raise ValueError(f"gradient_iterations must be at least 0, got {self.gradient_iterations}.")
+        for name in ("gradient_iterations", "slot_burn_in", "goal_tracking_steps"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be at least 0, got {getattr(self, name)}.")
         for name in ("mppi_iterations", "gradient_horizon", "mppi_horizon"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}.")
@@ -171,12 +181,10 @@ class SlotMPCConfig(GoalImageConfig):
     # --- Temporal windows requested from the dataset, per stage.
     @property
     def observation_delta_indices(self) -> list[int]:
-        frames = {
-            "savi": self.savi_frames,
-            "dynamics": self.dynamics_horizon + 1,
-            "policy": self.policy_frames,
-        }
-        return list(range(frames[self.stage]))
+        if self.stage == "savi":
+            return list(range(self.savi_frames))
+        frames = self.dynamics_horizon + 1 if self.stage == "dynamics" else self.policy_frames
+        return list(range(-self.slot_burn_in, frames))
 
     @property
     def action_delta_indices(self) -> list[int] | None:

@@ -88,6 +88,26 @@ def transformer_sizes(config: SlotMPCConfig, prefix: str) -> dict[str, int]:
     return {arg: getattr(config, f"{prefix}_{field}") for arg, field in TRANSFORMER_FIELDS.items()}
 
 
+def repeated(frames: Tensor, times: int) -> Tensor:
+    """Frames (B, 3, S, S) as a still clip (B, times, 3, S, S), for SAVi to track."""
+    return frames[:, None].expand(-1, times, -1, -1, -1)
+
+
+def track_episode(scene: SceneModel, frames: Tensor, burn_in: int) -> Tensor:
+    """Slots (B, T, N, D) of episodes' frames (B, T, 3, S, S) tracked as `select_action` tracks them: the first
+    frame parsed 1 + `burn_in` times (the config's slot_burn_in), then every frame from the previous slots."""
+    first = frames[:, :1].expand(-1, 1 + burn_in, -1, -1, -1)
+    return scene.encode_video(torch.cat([first, frames[:, 1:]], dim=1))[:, burn_in:]
+
+
+def parse_goal(scene: SceneModel, goal: Tensor, slots: Tensor, tracking_steps: int) -> Tensor:
+    """Goal slots (B, N, D) of goal images (B, 3, S, S): parsed on their own (`tracking_steps` 0), or tracked
+    from the current `slots` (B, N, D) over `tracking_steps` copies of the goal image."""
+    if not tracking_steps:
+        return scene.encode_frame(goal)
+    return scene.encode_video(repeated(goal, tracking_steps), slots)[:, -1]
+
+
 def masked_mse(prediction: Tensor, target: Tensor, valid: Tensor) -> Tensor:
     """Mean squared error over the (B, T) entries where `valid` is True, each averaged over its own dims."""
     per_step = (prediction - target).pow(2).flatten(2).mean(-1)
@@ -178,12 +198,14 @@ class SlotMPCPolicy(PreTrainedPolicy):
         if ACTION not in batch:
             raise KeyError(f"Stage '{stage}' trains on actions, but the batch has no '{ACTION}' key.")
         actions = batch[ACTION]
+        burn_in = self.config.slot_burn_in  # frames tracked before the clip, then dropped
+        with torch.no_grad():
+            slots = self.scene.encode_video(frames)[:, burn_in:]
+        frames, valid = frames[:, burn_in:], valid[:, burn_in:]
         if stage == "dynamics":
             valid = valid[:, 1:]  # the targets are the frames after the seed frame
         if f"{ACTION}_is_pad" in batch:
             valid = valid & ~batch[f"{ACTION}_is_pad"]
-        with torch.no_grad():
-            slots = self.scene.encode_video(frames)
         if stage == "dynamics":
             return self._dynamics_loss(slots, actions, frames, valid)
         loss = masked_mse(self.prior(slots), actions, valid)
@@ -264,9 +286,13 @@ class SlotMPCPolicy(PreTrainedPolicy):
             )
             self._require_finite_weights()
         frame, goal = observed_images(self.goal_picture(batch), self.config)
-        self._slots = self.scene.encode_frame(frame, self._slots)
-        if self._goal is None or not torch.equal(goal, self._goal):
-            self._goal, self._goal_slots = goal.clone(), self.scene.encode_frame(goal)
+        if self._slots is None:
+            self._slots = track_episode(self.scene, frame[:, None], self.config.slot_burn_in)[:, 0]
+        else:
+            self._slots = self.scene.encode_frame(frame, self._slots)
+        if self.config.goal_tracking_steps or self._goal is None or not torch.equal(goal, self._goal):
+            steps = self.config.goal_tracking_steps
+            self._goal, self._goal_slots = goal.clone(), parse_goal(self.scene, goal, self._slots, steps)
         actions = self.planner.plan(self._slots, self._goal_slots)
         if self.config.save_predicted_video:
             self.last_predicted_latents = self.planner.imagine(self._slots, actions)

@@ -6,7 +6,7 @@
 The problems are held-out frames of recorded episodes (a validation or evaluation split): each episode's first
 frame and K-1 more steps spread evenly before its last frame, with the last frame as the goal, as in the
 `full` evaluation protocol. Slots are tracked through the episode up to the frame, as `select_action` tracks
-them, and the goal is encoded afresh. Each problem is planned alone (batch 1, MPPI without a warm start).
+them, and the goal is parsed as `select_action` parses it (the setting's goal_tracking_steps). Each problem is planned alone (batch 1, MPPI without a warm start).
 
 A setting is the checkpoint's planner config with `--set` applied, then one `--compare` entry; without
 `--compare` it is the checkpoint's own. Per setting (any planner) it reports:
@@ -34,7 +34,7 @@ from torch import Tensor
 
 from ..config_errors import ConfigError
 from ..configuration_slot_mpc import SlotMPCConfig
-from ..modeling_slot_mpc import SlotMPCPolicy
+from ..modeling_slot_mpc import SlotMPCPolicy, parse_goal, track_episode
 from ..planning import Planner
 from .trajectories import EpisodeReader
 
@@ -112,15 +112,15 @@ def problem_steps(length: int, count: int) -> list[int]:
 def held_out_problems(
     policy: SlotMPCPolicy, reader: EpisodeReader, episodes: int, steps_per_episode: int
 ) -> tuple[Tensor, Tensor, list[list[int]]]:
-    """Tracked slots (P, N, D) and goal slots (P, N, D) of the problems, and the steps taken per episode."""
+    """Tracked slots (P, N, D) and goal images (P, 3, S, S) of the problems, and the steps taken per episode."""
     device = next(policy.parameters()).device
     slots, goals, steps_taken = [], [], []
     for episode in range(episodes):
         frames = reader.frames(episode).to(device)
         steps = problem_steps(len(frames), steps_per_episode)
-        tracked = policy.scene.encode_video(frames[None, : steps[-1] + 1])[0]
+        tracked = track_episode(policy.scene, frames[None, : steps[-1] + 1], policy.config.slot_burn_in)[0]
         slots.append(tracked[steps])
-        goals.append(policy.scene.encode_frame(frames[-1:]).expand(len(steps), -1, -1))
+        goals.append(frames[-1:].expand(len(steps), -1, -1, -1))
         steps_taken.append(steps)
     return torch.cat(slots), torch.cat(goals), steps_taken
 
@@ -145,9 +145,10 @@ def planning_quality(
     results = []
     with torch.random.fork_rng():  # the same slot initialisations and MPPI draws on every run
         torch.manual_seed(0)
-        slots, goals, steps = held_out_problems(policy, reader, count, steps_per_episode)
+        slots, goal_images, steps = held_out_problems(policy, reader, count, steps_per_episode)
         for setting, planner in zip(settings, planners, strict=True):
             torch.manual_seed(0)
+            goals = parse_goal(policy.scene, goal_images, slots, planner.config.goal_tracking_steps)
             measures = measure(planner, slots, goals)
             results.append({"setting": setting, "planner": planner.config.planner, **summarize(measures)})
     return {"problems": len(slots), "episodes": count, "steps": steps, "settings": results}

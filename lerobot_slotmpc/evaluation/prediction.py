@@ -2,11 +2,14 @@
 and whether it uses its actions.
 
     python -m lerobot_slotmpc.evaluation.prediction --policy-path CKPT --dataset-root DIR [--horizon H]
+        [--seeds episode|clip]
 
 Each episode of the held-out LeRobotDataset is cut into clips of H + 1 frames that overlap by one frame
-(starts 0, H, 2H, ...), so every frame after an episode's first is predicted once. The first frame of a clip
-is parsed into slots, cOCVP rolls them out under the clip's recorded actions, and the decoded frames are
-compared with the real ones, per prediction step and on average. Three references bound these scores:
+(starts 0, H, 2H, ...), so every frame after an episode's first is predicted once. The slots are tracked
+through the whole episode as `select_action` tracks them (`--seeds episode`, the default), or each clip is
+parsed from its own first frame (`--seeds clip`, as cOCVP's training clips without slot_burn_in). cOCVP rolls
+a clip's first slots out under its recorded actions, and the decoded frames are compared with the real ones,
+per prediction step and on average. Three references bound these scores:
 SAVi's own decoding of the slots it tracks through the real clip (what a dynamics model that predicts
 those slots exactly scores; a blurrier prediction can score a higher PSNR), the first frame's slots held
 still (a model that predicts no motion scores exactly that), and the rollout under another clip's actions.
@@ -25,8 +28,13 @@ import torch
 import torch.nn.functional as F  # noqa: N812
 from torch import Tensor
 
-from ..modeling_slot_mpc import SlotMPCPolicy
+from ..modeling_slot_mpc import SlotMPCPolicy, track_episode
 from .trajectories import EpisodeReader, episode_metadata
+
+# Where the slots a rollout starts from, and its targets, come from: tracked through the whole episode, as
+# select_action tracks them ("episode"), or each clip parsed from its own first frame ("clip", the paper's
+# training clips).
+SEEDS = ("episode", "clip")
 
 
 def psnr(prediction: Tensor, target: Tensor) -> Tensor:
@@ -104,13 +112,18 @@ def clip_starts(reader: EpisodeReader, horizon: int, max_clips: int | None) -> l
 
 
 def clip_scores(
-    policy: SlotMPCPolicy, clips: Tensor, actions: Tensor, other_actions: Tensor | None, metrics: dict
+    policy: SlotMPCPolicy,
+    clips: Tensor,
+    tracked: Tensor,
+    actions: Tensor,
+    other_actions: Tensor | None,
+    metrics: dict,
 ) -> dict[str, Tensor]:
-    """Scores (B, H) of clips (B, H + 1, 3, S, S): `metrics` and the slot error of the rollout under the
-    clips' `actions` (B, H, A), and the references of the module docstring."""
+    """Scores (B, H) of clips (B, H + 1, 3, S, S) whose tracked slots are `tracked` (B, H + 1, N, D):
+    `metrics` and the slot error of the rollout from the first slots under the clips' `actions` (B, H, A),
+    and the references of the module docstring."""
     batch, horizon = actions.shape[:2]
     target = clips[:, 1:].flatten(0, 1)
-    tracked = policy.scene.encode_video(clips)  # what cOCVP is trained to predict
     future, held = tracked[:, 1:], tracked[:, :1].expand_as(tracked[:, 1:])
 
     def frame_scores(slots: Tensor, fns: dict, suffix: str = "") -> dict[str, Tensor]:
@@ -132,10 +145,16 @@ def clip_scores(
 
 @torch.no_grad()
 def evaluate(
-    policy: SlotMPCPolicy, reader: EpisodeReader, horizon: int, max_clips: int | None = None
+    policy: SlotMPCPolicy,
+    reader: EpisodeReader,
+    horizon: int,
+    max_clips: int | None = None,
+    seeds: str = "episode",
 ) -> dict:
     """Per prediction step and on average over the clips of `reader`'s episodes: PSNR / SSIM (/ LPIPS) of
     the predicted frames and the references (module docstring), slot errors, and the action effect."""
+    if seeds not in SEEDS:
+        raise ValueError(f"Unknown seeds '{seeds}': choose one of {', '.join(SEEDS)}.")
     if horizon < 1:
         raise ValueError(f"horizon must be at least 1, got {horizon}")
     reader.require_image_size(policy.config.image_size)
@@ -158,11 +177,18 @@ def evaluate(
     for episode in dict.fromkeys(episode for episode, _ in starts):
         rows = [i for i, (e, _) in enumerate(starts) if e == episode]
         frames = reader.frames(episode).to(device)
-        clips = torch.stack([frames[starts[i][1] : starts[i][1] + horizon + 1] for i in rows])
+        windows = [slice(starts[i][1], starts[i][1] + horizon + 1) for i in rows]
+        clips = torch.stack([frames[window] for window in windows])
+        if seeds == "episode":
+            episode_slots = track_episode(policy.scene, frames[None], policy.config.slot_burn_in)[0]
+            tracked = torch.stack([episode_slots[window] for window in windows])
+        else:
+            tracked = policy.scene.encode_video(clips)
         others = other_actions[rows] if other_actions is not None else None
-        for name, value in clip_scores(policy, clips, clip_actions[rows], others, metrics).items():
+        scores = clip_scores(policy, clips, tracked, clip_actions[rows], others, metrics)
+        for name, value in scores.items():
             sums[name] += value.double().sum(0).cpu()
-    result = {"clips": len(starts), "horizon": horizon, "lpips_note": lpips_note}
+    result = {"clips": len(starts), "horizon": horizon, "seeds": seeds, "lpips_note": lpips_note}
     for name, total in sums.items():
         per_step = (total / len(starts)).tolist()
         result[name] = {"mean": math.fsum(per_step) / horizon, "per_step": per_step}
@@ -215,6 +241,13 @@ def main(argv: list[str] | None = None) -> None:
         "--horizon", type=int, help="prediction steps per clip (default: the dynamics_horizon)"
     )
     parser.add_argument("--max-clips", type=int, help="stop after this many clips")
+    parser.add_argument(
+        "--seeds",
+        choices=SEEDS,
+        default="episode",
+        help="slots tracked through the episode, as select_action has them (default), or each clip parsed "
+        "from its own first frame",
+    )
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--json", type=Path, help="also write the result to this JSON file")
     args = parser.parse_args(argv)
@@ -226,6 +259,7 @@ def main(argv: list[str] | None = None) -> None:
         EpisodeReader(args.dataset_root, policy.config.image_key),
         args.horizon or policy.config.dynamics_horizon,
         args.max_clips,
+        args.seeds,
     )
     print(format_result(result))
     if args.json:

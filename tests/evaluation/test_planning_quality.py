@@ -87,3 +87,10 @@ def test_more_episodes_than_the_dataset_holds_is_a_clear_error(tmp_path, problem
     root = write_synthetic_dataset(tmp_path / "data", episodes=2, length=3)
     with pytest.raises(ValueError, match=r"episodes must be in \[1, 2\]"):
         planning_quality(problems[0], root, [{}], episodes=3)
+
+
+def test_each_setting_parses_the_goal_as_select_action_would(tmp_path, problems):
+    root = write_synthetic_dataset(tmp_path / "data", episodes=2, length=6)
+    settings = [{"gradient_iterations": 0}, {"gradient_iterations": 0, "goal_tracking_steps": 3}]
+    cold, tracked = planning_quality(problems[0], root, settings, steps_per_episode=2)["settings"]
+    assert tracked["initial_cost"] != pytest.approx(cold["initial_cost"])

@@ -6,7 +6,7 @@ import sys
 import pytest
 import torch
 
-from lerobot_slotmpc.evaluation.prediction import evaluate, main, psnr, ssim
+from lerobot_slotmpc.evaluation.prediction import SEEDS, evaluate, main, psnr, ssim
 from lerobot_slotmpc.evaluation.trajectories import EpisodeReader
 from tests.policy.helpers import trained_policy, write_synthetic_dataset
 
@@ -57,8 +57,9 @@ def test_a_dynamics_model_that_predicts_no_motion_scores_as_the_slots_held_still
     assert still["action_effect"] == 0  # the rollout is the same under any actions
 
 
+@pytest.mark.parametrize("seeds", SEEDS)
 def test_a_dynamics_model_exact_under_the_recorded_actions_scores_as_savi_with_action_effect_one(
-    held_out, monkeypatch
+    held_out, monkeypatch, seeds
 ):
     policy, reader = trained_policy(), EpisodeReader(held_out)
     tracked = {}
@@ -68,17 +69,37 @@ def test_a_dynamics_model_exact_under_the_recorded_actions_scores_as_savi_with_a
         tracked["rollouts"] = 0
         return tracked["slots"]
 
-    def rollout(slots, actions):  # the clips' first rollout is under their recorded actions
-        slots, tracked["rollouts"] = tracked["slots"], tracked["rollouts"] + 1
-        return slots[:, 1:] if tracked["rollouts"] == 1 else slots[:, :1].expand_as(slots[:, 1:])
+    def rollout(seed_slots, actions):  # each episode's first rollout is under the recorded actions
+        tracked["rollouts"] += 1
+        horizon = actions.shape[1]
+        if tracked["rollouts"] > 1:
+            return seed_slots[:, None].expand(-1, horizon, -1, -1)
+        slots = tracked["slots"]
+        replayed = []
+        for seed in seed_slots:  # the tracked slots that follow the seed's place in them
+            b, t = next(
+                (b, t) for b in range(len(slots)) for t in range(slots.shape[1]) if slots[b, t].equal(seed)
+            )
+            replayed.append(slots[b, t + 1 : t + 1 + horizon])
+        return torch.stack(replayed)
 
     monkeypatch.setattr(policy.scene, "encode_video", encode_video)
     monkeypatch.setattr(policy.dynamics, "rollout", rollout)
-    result = evaluate(policy, reader, horizon=3)
+    result = evaluate(policy, reader, horizon=3, seeds=seeds)
     assert result["psnr"]["per_step"] == pytest.approx(result["psnr_savi"]["per_step"])
     assert result["psnr_other_actions"]["per_step"] == pytest.approx(result["psnr_held"]["per_step"])
     assert result["slot_error"]["mean"] == 0
     assert result["action_effect"] == pytest.approx(1.0)
+
+
+def test_episode_seeds_are_the_slots_tracked_through_the_episode_and_unknown_seeds_are_refused(held_out):
+    policy, reader = trained_policy(), EpisodeReader(held_out)
+    episode, clip = (evaluate(policy, reader, horizon=3, seeds=seeds) for seeds in ("episode", "clip"))
+    # The first clip of each episode starts at its first frame either way; the later ones do not.
+    assert episode["slot_error_held"]["mean"] != pytest.approx(clip["slot_error_held"]["mean"])
+    assert episode["seeds"] == "episode" and clip["seeds"] == "clip"
+    with pytest.raises(ValueError, match="Unknown seeds 'frame': choose one of episode, clip"):
+        evaluate(policy, reader, horizon=3, seeds="frame")
 
 
 def test_cli_reports_metrics_and_says_when_lpips_is_unavailable(held_out, tmp_path, capsys, monkeypatch):
