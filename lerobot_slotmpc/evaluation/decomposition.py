@@ -22,8 +22,10 @@ Both are measured twice: with every frame encoded afresh (``encode_frame(frame)`
 recursively through each whole episode (``encode_frame(frame, prev_slots)``), as ``select_action`` tracks
 them. As a reference (``*_fixed_masks``), the masks of the first measured frame, encoded afresh, are scored
 against every frame: what slot masks that ignore the image score on these mostly static scenes. Scores
-near it mean the masks are a fixed layout, not objects found in each frame. The last printed line is the
-result as one JSON object.
+near it mean the masks are a fixed layout, not objects found in each frame. For SAVi, Slot Attention's own
+assignment of the encoder's feature grid while tracking (``*_attention_tracked``, resized to the frame by
+the nearest location) is scored too: which slot the corrector gave each location, before decoding. The
+last printed line is the result as one JSON object.
 """
 
 import argparse
@@ -41,6 +43,14 @@ from dataset_builders.metadata import MASKS_KEY, load_mask_names
 from ..envs.simulators import BACKGROUND, TABLE
 from ..modeling_slot_mpc import SlotMPCPolicy
 from .trajectories import EncodedEpisodes, EpisodeReader, decoded
+
+# Which masks are scored: (suffix of the result's keys, kind of masks, label in the printed table).
+MASK_KINDS = (
+    ("", "afresh", "encoded afresh"),
+    ("_tracked", "tracked", "tracked through episodes"),
+    ("_fixed_masks", "fixed", "first frame's masks for every frame (reference)"),
+    ("_attention_tracked", "attention", "Slot Attention's assignment, tracked"),
+)
 
 
 def contingency(true_ids: Tensor, pred_masks: Tensor, num_ids: int) -> Tensor:
@@ -114,7 +124,7 @@ def decomposition_metrics(episodes: EncodedEpisodes) -> dict:
     """FG-ARI, mBO and per-object IoU of encoded episodes of a dataset with object masks, tracked and
     afresh; definitions in the module docstring."""
     names = mask_names(episodes.reader)
-    tables: dict[str, list[Tensor]] = {"": [], "_tracked": [], "_fixed_masks": []}
+    tables: dict[str, list[Tensor]] = {}
     first_masks = None
     for episode in range(episodes.count):
         slots = episodes.slots(episode)
@@ -122,8 +132,12 @@ def decomposition_metrics(episodes: EncodedEpisodes) -> dict:
         masks = {kind: decoded(episodes.scene, slots[kind], "slot_masks")[:, :, 0] for kind in slots}
         first_masks = masks["afresh"][:1] if first_masks is None else first_masks
         masks["fixed"] = first_masks.expand_as(masks["afresh"])
-        for suffix, kind in (("", "afresh"), ("_tracked", "tracked"), ("_fixed_masks", "fixed")):
-            tables[suffix].append(contingency(true_ids, masks[kind], len(names)))
+        attention = episodes.attention(episode)
+        if attention is not None:
+            masks["attention"] = F.interpolate(attention[:, :, 0], size=true_ids.shape[-2:], mode="nearest")
+        for suffix, kind, _ in MASK_KINDS:
+            if kind in masks:
+                tables.setdefault(suffix, []).append(contingency(true_ids, masks[kind], len(names)))
     variants = {"": [names.index(BACKGROUND)]}
     if TABLE in names:
         variants["_table_as_background"] = [names.index(BACKGROUND), names.index(TABLE)]
@@ -161,11 +175,9 @@ def format_result(result: dict) -> str:
         ["FG-ARI, table as background", "mBO, table as background"] * (len(variants) > 1)
     )
     lines = ["| slots | " + " | ".join(header) + " |", "| --- " * (len(header) + 1) + "|"]
-    for suffix, label in (
-        ("", "encoded afresh"),
-        ("_tracked", "tracked through episodes"),
-        ("_fixed_masks", "first frame's masks for every frame (reference)"),
-    ):
+    for suffix, _, label in MASK_KINDS:
+        if f"fg_ari{suffix}" not in result:
+            continue
         scores = [result[f"{name}{suffix}{variant}"] for variant in variants for name in ("fg_ari", "mbo")]
         lines.append(f"| {label} | " + " | ".join("n/a" if v is None else f"{v:.3f}" for v in scores) + " |")
     lines.append(

@@ -88,6 +88,7 @@ class EncodedEpisodes:
         self.scene, self.reader, self.count = scene, reader, reader.first_episodes(episodes)
         self.device = next(scene.parameters()).device
         self._slots: dict[int, dict[str, Tensor]] = {}
+        self._attention: dict[int, Tensor] = {}
 
     @classmethod
     def of_policy(cls, policy, root: str | Path, episodes: int | None = None) -> "EncodedEpisodes":
@@ -107,11 +108,22 @@ class EncodedEpisodes:
             frames = self.frames(episode)
             with torch.random.fork_rng():
                 torch.manual_seed(episode)
+                if hasattr(self.scene, "attend_video"):
+                    tracked, attention = self.scene.attend_video(frames[None])
+                    self._attention[episode] = attention[0]
+                else:
+                    tracked = self.scene.encode_video(frames[None])
                 self._slots[episode] = {
-                    "tracked": self.scene.encode_video(frames[None])[0],
+                    "tracked": tracked[0],
                     "afresh": torch.cat([self.scene.encode_frame(chunk) for chunk in frames.split(_BATCH)]),
                 }
         return self._slots[episode]
+
+    def attention(self, episode: int) -> Tensor | None:
+        """Slot Attention's last assignment (T, N, 1, h, w) while tracking one episode, for scene models with
+        Slot Attention (None for others)."""
+        self.slots(episode)
+        return self._attention.get(episode)
 
 
 @torch.no_grad()

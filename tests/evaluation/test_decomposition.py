@@ -6,6 +6,7 @@ import pytest
 import torch
 import torch.nn.functional as F  # noqa: N812
 
+from dataset_builders.metadata import MASKS_KEY
 from lerobot_slotmpc.evaluation.decomposition import decomposition_metrics, fg_ari, main, mbo
 from lerobot_slotmpc.evaluation.trajectories import EncodedEpisodes, EpisodeReader
 from tests.policy.helpers import trained_policy, write_synthetic_dataset
@@ -61,12 +62,28 @@ def test_masks_that_ignore_the_image_score_as_the_first_frame_s_masks(metaworld_
     reference = decomposition_metrics(EncodedEpisodes.of_policy(policy, metaworld_eval, 1))
     # these masks follow the image
     assert reference["fg_ari"] != pytest.approx(reference["fg_ari_fixed_masks"])
-    monkeypatch.setattr(scene, "encode_frame", lambda frame, prev_slots=None: scene.first_slots(len(frame)))
+    attend = scene.attend_frame
+    monkeypatch.setattr(
+        scene,
+        "attend_frame",
+        lambda frame, prev_slots=None: (scene.first_slots(len(frame)), attend(frame)[1]),
+    )
     static = decomposition_metrics(EncodedEpisodes.of_policy(policy, metaworld_eval, 1))
     for suffix in ("", "_tracked"):
         assert static[f"fg_ari{suffix}"] == pytest.approx(static["fg_ari_fixed_masks"])
         assert static[f"mbo{suffix}"] == pytest.approx(static["mbo_fixed_masks"])
     assert static["fg_ari_fixed_masks"] != pytest.approx(reference["fg_ari_fixed_masks"])
+
+
+def test_slot_attention_that_assigns_every_object_its_own_slot_scores_one(metaworld_eval, monkeypatch):
+    episodes = EncodedEpisodes.of_policy(trained_policy(), metaworld_eval, 1)
+    ids = episodes.reader.column(0, MASKS_KEY)
+    perfect = F.one_hot(ids.long()).permute(0, 3, 1, 2)[:, :, None].float()  # (T, objects, 1, H, W)
+    monkeypatch.setattr(episodes, "attention", lambda episode: perfect)
+    result = decomposition_metrics(episodes)
+    assert result["fg_ari_attention_tracked"] == pytest.approx(1.0)
+    assert result["mbo_attention_tracked"] == pytest.approx(1.0)
+    assert result["fg_ari_tracked"] < 0.9  # the decoded masks of the untrained model are not perfect
 
 
 def test_a_dataset_without_masks_names_the_builder_flag(tmp_path):
@@ -80,7 +97,7 @@ def test_cli_measures_a_checkpoint_on_a_masked_eval_split(metaworld_eval, tiny_c
     last = capsys.readouterr().out.strip().splitlines()[-1]
     result = json.loads(last)
     assert {"fg_ari", "mbo", "fg_ari_tracked", "mbo_tracked", "per_object_iou", "frames"} <= set(result)
-    assert {"fg_ari_fixed_masks", "mbo_fixed_masks"} <= set(result)
+    assert {"fg_ari_fixed_masks", "mbo_fixed_masks", "fg_ari_attention_tracked"} <= set(result)
     assert result["frames"] == EpisodeReader(metaworld_eval).length(0)
     for key in ("fg_ari", "fg_ari_tracked"):
         assert -1 <= result[key] <= 1
