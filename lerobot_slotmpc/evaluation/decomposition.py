@@ -183,7 +183,9 @@ def format_result(result: dict) -> str:
     lines.append(
         f"{result['frames']} frames, {result['episodes']} episode(s); background: {result['background']}"
     )
-    for suffix in ("", "_tracked"):
+    for suffix in ("", "_tracked", "_attention_tracked"):
+        if f"per_object_iou{suffix}" not in result:
+            continue
         ious = ", ".join(f"{name} {iou:.3f}" for name, iou in result[f"per_object_iou{suffix}"].items())
         lines.append(f"best IoU per object{suffix.replace('_', ' ')}: {ious}")
     return "\n".join(lines)
