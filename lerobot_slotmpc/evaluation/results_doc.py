@@ -211,6 +211,11 @@ def score(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.3f}"
 
 
+def pair_or_none(scores: dict, first: str, second: str) -> str:
+    """ "a / b" of two scores, or "n/a" where the model has none (e.g. attention scores of an auto-encoder)."""
+    return f"{score(scores[first])} / {score(scores[second])}" if first in scores else "n/a"
+
+
 def decomposition_row(entry: dict, base: Path) -> str:
     """One table row: FG-ARI and mBO afresh and tracked, and the tracked slots' drift over the episodes."""
     policy = SlotMPCPolicy.from_trained(base / entry["checkpoint"], ("savi",), "Measuring slot decomposition")
@@ -221,7 +226,8 @@ def decomposition_row(entry: dict, base: Path) -> str:
         entry["lever"],
         entry["training"],
         *(score(scores[key]) for key in ("fg_ari", "mbo", "fg_ari_tracked", "mbo_tracked")),
-        f"{score(scores['fg_ari_fixed_masks'])} / {score(scores['mbo_fixed_masks'])}",
+        pair_or_none(scores, "fg_ari_fixed_masks", "mbo_fixed_masks"),
+        pair_or_none(scores, "fg_ari_attention_tracked", "mbo_attention_tracked"),
         f"{drift['slot_norm_tracked'][0]:.1f} / {drift['slot_norm_tracked'][-1]:.1f}",
         f"{drift['error_tracked'][-1]:.4f} / {drift['error_afresh'][-1]:.4f}",
         str(scores["frames"]),
@@ -232,7 +238,8 @@ def decomposition_row(entry: dict, base: Path) -> str:
 def decomposition_section(entries: list[dict], base: Path) -> list[str]:
     header = (
         "| checkpoint | lever | training | FG-ARI | mBO | FG-ARI tracked | mBO tracked | "
-        "FG-ARI / mBO, first frame's masks | slot norm tracked, first / last step | "
+        "FG-ARI / mBO, first frame's masks | FG-ARI / mBO, Slot Attention tracked | "
+        "slot norm tracked, first / last step | "
         "error tracked / afresh, last step | frames |"
     )
     table = [header, "| --- " * (header.count("|") - 1) + "|"]
@@ -243,7 +250,8 @@ def decomposition_section(entries: list[dict], base: Path) -> list[str]:
         "(`python -m lerobot_slotmpc.evaluation.decomposition`; background is the static scenery, the table "
         "counts as an object), for every frame encoded afresh and for slots tracked through whole episodes "
         "as `select_action` tracks them; as a reference, the first frame's masks scored against every frame "
-        "(what masks that ignore the image score). Drift (`python -m lerobot_slotmpc.evaluation.tracking`): "
+        "(what masks that ignore the image score), and Slot Attention's own assignment of the feature grid "
+        "while tracking (before decoding). Drift (`python -m lerobot_slotmpc.evaluation.tracking`): "
         "the mean slot norm at the first and last step of the episodes, and the reconstruction error (mean "
         "squared, pixels in [0, 1]) at the last step, tracked against encoded afresh.",
     ]

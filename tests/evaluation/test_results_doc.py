@@ -127,6 +127,8 @@ def test_decomposition_entries_give_a_table_of_scores_and_drift(tiny_checkpoint,
     fg_ari, mbo, fg_ari_tracked, mbo_tracked = map(float, cells[3:7])
     assert -1 <= fg_ari <= 1 and -1 <= fg_ari_tracked <= 1  # ARI falls below 0 for worse than chance
     assert 0 <= mbo <= 1 and 0 <= mbo_tracked <= 1
+    attention_fg_ari, attention_mbo = map(float, cells[8].split(" / "))  # the tiny model is a SAVi
+    assert -1 <= attention_fg_ari <= 1 and 0 <= attention_mbo <= 1
     assert int(cells[-1]) == EpisodeReader(metaworld_eval).length(0)
 
 
