@@ -29,7 +29,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from .configuration_slot_mpc import STAGES
+from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .envs import TASKS
 from .evaluation import decomposition as decomposition_metric, report
 
@@ -203,6 +203,17 @@ def evaluate(job: Job, row: str, checkpoint: Path) -> Step:
     return run(f"evaluate {row}", command, out / "eval_info.json", job.logs)
 
 
+def settings_off_paper(job: Job) -> list[str]:
+    """`field=value` for each setting of the job's Slot-MPC configs that differs from SlotMPCConfig's defaults
+    (the paper's settings; later stages' files override earlier ones')."""
+    defaults = {f.name: f.default for f in fields(SlotMPCConfig) if f.name not in ("stage", "push_to_hub")}
+    changed = {}
+    for stage in STAGES:
+        policy = yaml.safe_load((job.configs / f"{stage}.yaml").read_text())["policy"]
+        changed |= {name: value for name, value in policy.items() if name in defaults}
+    return [f"{name}={value}" for name, value in changed.items() if value != defaults[name]]
+
+
 def hardware() -> str:
     return torch.cuda.get_device_name() if torch.cuda.is_available() else f"{os.cpu_count()}-core CPU, no GPU"
 
@@ -293,6 +304,10 @@ def main(argv: list[str] | None = None) -> None:
         "paired": [[ROWS[row].label for row in pair] for pair in paired],
         "figures": figures,
         "decomposition": decomposition,
+        "notes": [
+            f"**Settings.** Every Slot-MPC row uses {job.configs.relative_to(REPO)}, whose settings differ "
+            f"from SlotMPCConfig's defaults in: {', '.join(settings_off_paper(job)) or 'none'}."
+        ],
     }
     manifest.write_text(json.dumps(content, indent=2))
     results_doc = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.results_doc", str(manifest)]

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from lerobot_slotmpc import pipeline
-from lerobot_slotmpc.pipeline import REPO, ROWS, parse_job
+from lerobot_slotmpc.pipeline import REPO, ROWS, parse_job, settings_off_paper
 
 TINY_JOB = {
     "--random-episodes": 2,
@@ -40,6 +40,7 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     assert "| slot-mpc (gradient) | policy prior alone | button-press-v3 |" in page
     assert (tmp_path / "docs" / "slots_button-press-v3.png").is_file()
     assert "## Slot decomposition" in page and "| button-press-v3 | unsupervised |" in page
+    assert "configs/cpu/button-press-v3, whose settings differ from SlotMPCConfig's defaults in: " in page
     assert json.loads(first.stdout.strip().splitlines()[-1]).keys() >= {"fg_ari_tracked", "mbo_tracked"}
 
     # Run again with a comparison row: finished steps are skipped, GC-BC is trained on the same data.
@@ -49,6 +50,13 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     assert "[run ] train gcbc" in again.stdout and "| gcbc | button-press-v3 | " in again.stdout
     labels = [row["label"] for row in json.loads((tmp_path / "manifest.json").read_text())["rows"]]
     assert labels == ["slot-mpc (gradient)", "policy prior alone", "GC-BC"]
+
+
+def test_settings_off_the_defaults_are_listed_for_the_page():
+    cpu = settings_off_paper(parse_job(["--task", "button-press-v3"])[0])
+    assert {"slot_dim=64", "encoder_downsample=2", "slot_burn_in=8", "goal_tracking_steps=8"} <= set(cpu)
+    paper = settings_off_paper(parse_job(["--profile", "paper", "--task", "button-press-v3"])[0])
+    assert not any(setting.startswith(("slot_dim=", "slot_burn_in=")) for setting in paper)
 
 
 def test_paper_profile_uses_the_paper_sizes_and_the_task_configs():

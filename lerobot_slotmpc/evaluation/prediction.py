@@ -90,9 +90,10 @@ def load_lpips(device: str):
 
 @torch.no_grad()
 def predict_clip(policy: SlotMPCPolicy, frames: Tensor, actions: Tensor) -> Tensor:
-    """Frames (B, H, 3, S, S) predicted from the first of `frames` (B, H + 1, ...) under `actions`
-    (B, H, A)."""
-    slots = policy.dynamics.rollout(policy.scene.encode_frame(frames[:, 0]), actions)
+    """Frames (B, H, 3, S, S) predicted from the first of `frames` (B, H + 1, ...), parsed as an episode's
+    first frame, under `actions` (B, H, A)."""
+    first = track_episode(policy.scene, frames[:, :1], policy.config.slot_burn_in)[:, 0]
+    slots = policy.dynamics.rollout(first, actions)
     return policy.scene.decode(slots).image.clamp(0, 1)
 
 
