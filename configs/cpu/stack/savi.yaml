@@ -32,10 +32,10 @@ policy:
   # The paper trains and plans stack over 15 steps (configs/stack/savi.yaml); this profile keeps 8, as on
   # its other tasks (dynamics_horizon and gradient_horizon at their defaults).
   mppi_horizon: 8  # the dynamics is trained on 8-step rollouts here
-  # Slots in the state planning sees them (docs/cpu_mask_supervised, session 12): dynamics and policy clips
-  # tracked through 8 earlier frames, and the goal image tracked 8 times from the current slots at every step,
-  # not parsed on its own (the paper's, 0 and 0: its slots were 0.15-0.19 from the tracked ones, against a
-  # scene change of 0.0025-0.0067 over 8 steps).
+  # Slots in the state planning sees them (docs/cpu_mask_supervised, session 12; the paper's: 0 and 0):
+  # dynamics and policy clips tracked through 8 earlier frames, and the goal image tracked 8 times from the
+  # current slots at every step. A goal parsed on its own was 0.15-0.19 (mean squared) from the slots tracked
+  # up to it, where the scene changes 0.0025-0.0067 over 8 steps.
   slot_burn_in: 8
   goal_tracking_steps: 8
 batch_size: 16
