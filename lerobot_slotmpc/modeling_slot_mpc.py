@@ -88,16 +88,14 @@ def transformer_sizes(config: SlotMPCConfig, prefix: str) -> dict[str, int]:
     return {arg: getattr(config, f"{prefix}_{field}") for arg, field in TRANSFORMER_FIELDS.items()}
 
 
-def repeated(frames: Tensor, times: int) -> Tensor:
-    """Frames (B, 3, S, S) as a still clip (B, times, 3, S, S), for SAVi to track."""
-    return frames[:, None].expand(-1, times, -1, -1, -1)
-
-
 def track_episode(scene: SceneModel, frames: Tensor, burn_in: int) -> Tensor:
-    """Slots (B, T, N, D) of episodes' frames (B, T, 3, S, S) tracked as `select_action` tracks them: the first
-    frame parsed 1 + `burn_in` times (the config's slot_burn_in), then every frame from the previous slots."""
-    first = frames[:, :1].expand(-1, 1 + burn_in, -1, -1, -1)
-    return scene.encode_video(torch.cat([first, frames[:, 1:]], dim=1))[:, burn_in:]
+    """Slots (B, T, N, D) of episodes' frames (B, T, 3, S, S) tracked as `select_action` tracks them: the
+    first frame parsed 1 + `burn_in` times (the config's slot_burn_in), then each frame from the previous
+    slots."""
+    first = scene.track_still(frames[:, 0], 1 + burn_in)
+    if frames.shape[1] == 1:
+        return first[:, None]
+    return torch.cat([first[:, None], scene.encode_video(frames[:, 1:], first)], dim=1)
 
 
 def parse_goal(scene: SceneModel, goal: Tensor, slots: Tensor, tracking_steps: int) -> Tensor:
@@ -105,7 +103,7 @@ def parse_goal(scene: SceneModel, goal: Tensor, slots: Tensor, tracking_steps: i
     from the current `slots` (B, N, D) over `tracking_steps` copies of the goal image."""
     if not tracking_steps:
         return scene.encode_frame(goal)
-    return scene.encode_video(repeated(goal, tracking_steps), slots)[:, -1]
+    return scene.track_still(goal, tracking_steps, slots)
 
 
 def masked_mse(prediction: Tensor, target: Tensor, valid: Tensor) -> Tensor:
@@ -233,10 +231,10 @@ class SlotMPCPolicy(PreTrainedPolicy):
         return loss, info
 
     def _object_ids(self, batch, weight_name: str) -> Tensor:
-        key = self.config.segmentation_key
+        key, weight = self.config.segmentation_key, getattr(self.config, weight_name)
         if key not in batch:
             raise KeyError(
-                f"{weight_name}={getattr(self.config, weight_name)} needs per-pixel object masks under '{key}', "
+                f"{weight_name}={weight} needs per-pixel object masks under '{key}', "
                 "but the batch has none. Build the training dataset with `python -m dataset_builders ... "
                 f"--masks`, or set --policy.{weight_name}=0."
             )

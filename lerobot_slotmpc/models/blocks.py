@@ -193,6 +193,13 @@ class SceneModel(nn.Module):
         """Decode slots (..., N, D) into the composed image and per-slot RGB and masks."""
         raise NotImplementedError
 
+    def track_still(self, frame: Tensor, times: int, prev_slots: Tensor | None = None) -> Tensor:
+        """Slots (B, N, D) after tracking `frame` (B, 3, H, W) held still for `times` frames from `prev_slots`
+        (as `encode_video` of the repeated frame)."""
+        for _ in range(times):
+            prev_slots = self.encode_frame(frame, prev_slots)
+        return prev_slots
+
     def encode_video(self, frames: Tensor, prev_slots: Tensor | None = None) -> Tensor:
         """Slots (B, T, N, D) of a clip (B, T, 3, H, W), recursively from `prev_slots`."""
         slots = []

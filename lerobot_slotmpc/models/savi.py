@@ -202,9 +202,18 @@ class SAVi(SceneModel):
     def attend_frame(self, frame: Tensor, prev_slots: Tensor | None = None) -> tuple[Tensor, Tensor]:
         """The slots (B, N, D) of `frame` and the corrector's last attention (B, N, 1, h, w) over the
         encoder's feature grid: which slot each location was assigned to."""
+        return self._correct(self.encoder(frame), prev_slots)
+
+    def track_still(self, frame: Tensor, times: int, prev_slots: Tensor | None = None) -> Tensor:
+        """As the base class, encoding the frame once for all `times` steps."""
         features = self.encoder(frame)
+        for _ in range(times):
+            prev_slots = self._correct(features, prev_slots)[0]
+        return prev_slots
+
+    def _correct(self, features: Tensor, prev_slots: Tensor | None) -> tuple[Tensor, Tensor]:
         if prev_slots is None:
-            slots, attn = self.corrector(self.first_slots(frame.shape[0]), features, self.first_iterations)
+            slots, attn = self.corrector(self.first_slots(features.shape[0]), features, self.first_iterations)
         else:
             slots, attn = self.corrector(self.transition(prev_slots), features, self.iterations)
         grid = self.encoder.grid_size

@@ -6,6 +6,8 @@ import sys
 import pytest
 import torch
 
+from lerobot_slotmpc import modeling_slot_mpc
+from lerobot_slotmpc.evaluation import prediction
 from lerobot_slotmpc.evaluation.prediction import SEEDS, evaluate, main, psnr, ssim
 from lerobot_slotmpc.evaluation.trajectories import EpisodeReader
 from tests.policy.helpers import trained_policy, write_synthetic_dataset
@@ -64,10 +66,15 @@ def test_a_dynamics_model_exact_under_the_recorded_actions_scores_as_savi_with_a
     policy, reader = trained_policy(), EpisodeReader(held_out)
     tracked = {}
 
-    def encode_video(frames, prev_slots=None):  # keep the tracked slots to replay them as a rollout
-        tracked["slots"] = type(policy.scene).encode_video(policy.scene, frames, prev_slots)
-        tracked["rollouts"] = 0
-        return tracked["slots"]
+    def keep(slots):  # the tracked slots of a clip or an episode, to replay them as a rollout
+        tracked["slots"], tracked["rollouts"] = slots, 0
+        return slots
+
+    def encode_video(frames, prev_slots=None):  # clip seeds
+        return keep(type(policy.scene).encode_video(policy.scene, frames, prev_slots))
+
+    def track_episode(scene, frames, burn_in):  # episode seeds
+        return keep(modeling_slot_mpc.track_episode(scene, frames, burn_in))
 
     def rollout(seed_slots, actions):  # each episode's first rollout is under the recorded actions
         tracked["rollouts"] += 1
@@ -84,6 +91,7 @@ def test_a_dynamics_model_exact_under_the_recorded_actions_scores_as_savi_with_a
         return torch.stack(replayed)
 
     monkeypatch.setattr(policy.scene, "encode_video", encode_video)
+    monkeypatch.setattr(prediction, "track_episode", track_episode)
     monkeypatch.setattr(policy.dynamics, "rollout", rollout)
     result = evaluate(policy, reader, horizon=3, seeds=seeds)
     assert result["psnr"]["per_step"] == pytest.approx(result["psnr_savi"]["per_step"])
