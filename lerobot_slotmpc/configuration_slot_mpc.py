@@ -101,9 +101,9 @@ class SlotMPCConfig(GoalImageConfig):
 
     # --- Planning in `select_action`.
     planner: str = "gradient"
-    # How select_action parses the goal image: 0, on its own once per episode (the paper's); k > 0, fed k times
-    # to SAVi's tracker from the current slots at every step, so that goal slots and predicted slots share the
-    # tracking state (the planning horizon is the natural k).
+    # How select_action parses the goal image: 0, on its own once per episode (the paper's); k > 0, fed k
+    # times to SAVi's tracker from the current slots at every step, so that goal slots and predicted slots
+    # share the tracking state (the planning horizon is the natural k).
     goal_tracking_steps: int = 0
     plan_init: str = "policy"  # the policy prior rolled out through the dynamics, or zeros
     objective: str = "slot_l2"

@@ -6,7 +6,8 @@
 The problems are held-out frames of recorded episodes (a validation or evaluation split): each episode's first
 frame and K-1 more steps spread evenly before its last frame, with the last frame as the goal, as in the
 `full` evaluation protocol. Slots are tracked through the episode up to the frame, as `select_action` tracks
-them, and the goal is parsed as `select_action` parses it (the setting's goal_tracking_steps). Each problem is planned alone (batch 1, MPPI without a warm start).
+them, and the goal is parsed as `select_action` parses it (the setting's goal_tracking_steps). Each problem
+is planned alone (batch 1, MPPI without a warm start).
 
 A setting is the checkpoint's planner config with `--set` applied, then one `--compare` entry; without
 `--compare` it is the checkpoint's own. Per setting (any planner) it reports:
@@ -112,7 +113,8 @@ def problem_steps(length: int, count: int) -> list[int]:
 def held_out_problems(
     policy: SlotMPCPolicy, reader: EpisodeReader, episodes: int, steps_per_episode: int
 ) -> tuple[Tensor, Tensor, list[list[int]]]:
-    """Tracked slots (P, N, D) and goal images (P, 3, S, S) of the problems, and the steps taken per episode."""
+    """Tracked slots (P, N, D) and goal images (P, 3, S, S) of the problems, and the steps taken per
+    episode."""
     device = next(policy.parameters()).device
     slots, goals, steps_taken = [], [], []
     for episode in range(episodes):

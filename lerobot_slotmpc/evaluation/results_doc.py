@@ -212,7 +212,8 @@ def score(value: float | None) -> str:
 
 
 def pair_or_none(scores: dict, first: str, second: str) -> str:
-    """ "a / b" of two scores, or "n/a" where the model has none (e.g. attention scores of an auto-encoder)."""
+    """ "a / b" of two scores, or "n/a" where the model has none (e.g. attention scores of an
+    auto-encoder)."""
     return f"{score(scores[first])} / {score(scores[second])}" if first in scores else "n/a"
 
 
