@@ -9,6 +9,7 @@ from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig, L
 from .config_errors import raised_as_config_errors
 from .goal_image import GoalImageConfig
 from .models.blocks import require_choice
+from .models.mask_supervision import UNMATCHED_OBJECTS
 from .models.savi import SLOT_INITS, TRANSITION_NORMS
 
 STAGES = ("savi", "dynamics", "policy")
@@ -89,6 +90,9 @@ class SlotMPCConfig(GoalImageConfig):
     # The same loss on Slot Attention's last attention over the encoder's feature grid (SAVi only): it
     # teaches the corrector to assign each frame's pixels to objects, not only the decoder to draw them.
     savi_attention_mask_loss_weight: float = 0.0
+    # In both losses, the objects left over when a frame has more objects than slots: "unsupervised", or
+    # "best_slot" (each joins the slot that fits it best, so no slot covers an unmatched background for free).
+    savi_mask_loss_unmatched: str = "unsupervised"
     segmentation_key: str = "observation.segmentation"
 
     # --- Optimisation (Adam; the paper's per-stage settings).
@@ -153,6 +157,7 @@ class SlotMPCConfig(GoalImageConfig):
                 ("gradient_optimizer", self.gradient_optimizer, GRADIENT_OPTIMIZERS),
                 ("mppi_weighting", self.mppi_weighting, MPPI_WEIGHTINGS),
                 ("planning_dtype", self.planning_dtype, PLANNING_DTYPES),
+                ("savi_mask_loss_unmatched", self.savi_mask_loss_unmatched, UNMATCHED_OBJECTS),
             ):
                 require_choice(name, value, choices)
             self._check_planner_sizes()

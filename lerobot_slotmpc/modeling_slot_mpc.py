@@ -225,7 +225,8 @@ class SlotMPCPolicy(PreTrainedPolicy):
             ("attention_mask_loss", attention_weight, attention),
         ):
             if weight:
-                mask_loss = matched_mask_nll(masks, self._object_ids(batch, f"savi_{name}_weight"), valid)
+                ids = self._object_ids(batch, f"savi_{name}_weight")
+                mask_loss = matched_mask_nll(masks, ids, valid, self.config.savi_mask_loss_unmatched)
                 loss = loss + weight * mask_loss
                 info[name] = mask_loss.item()
         return loss, info

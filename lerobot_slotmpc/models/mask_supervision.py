@@ -1,8 +1,10 @@
 """Weak supervision of SAVi's slot masks by simulator object masks (an optional auxiliary training loss).
 
 Each ground-truth object of a frame is matched to one slot (Hungarian, on the objects' mean negative log
-mask probability), and the loss is that matched negative log probability, averaged over matched objects.
-With more objects than slots the objects that fit worst stay unmatched and unsupervised. The masks can be
+mask probability), and the loss is that matched negative log probability, averaged over the supervised
+objects. With more objects than slots the objects that fit worst stay unmatched: unsupervised, or each joins
+the slot that fits it best (`unmatched="best_slot"`), so that every pixel is supervised and no slot can
+spread over an unmatched object (such as the background) at no cost. The masks can be
 the decoder's or Slot Attention's (on the coarser feature grid: the object ids are resized to the masks'
 grid, nearest pixel). Only training uses it: a trained model still needs nothing but camera frames.
 """
@@ -12,15 +14,21 @@ import torch
 from scipy.optimize import linear_sum_assignment
 from torch import Tensor
 
+# What happens to the objects the matching leaves over (more objects than slots).
+UNMATCHED_OBJECTS = ("unsupervised", "best_slot")
 
-def matched_mask_nll(slot_masks: Tensor, object_ids: Tensor, valid: Tensor, eps: float = 1e-6) -> Tensor:
-    """Mean over frames and matched objects of -log(mask of the object's slot), averaged over its pixels.
+
+def matched_mask_nll(
+    slot_masks: Tensor, object_ids: Tensor, valid: Tensor, unmatched: str = "unsupervised", eps: float = 1e-6
+) -> Tensor:
+    """Mean over frames and supervised objects of -log(mask of the object's slot), averaged over its pixels.
 
     Args:
         slot_masks: (B, T, N, 1, H, W) slot masks summing to 1 over N.
         object_ids: (B, T, H', W') integer object id per pixel (ids index a fixed list of objects), resized
             to (H, W) by the nearest pixel if they differ.
         valid: (B, T) bool, the frames that count.
+        unmatched: one of `UNMATCHED_OBJECTS`, for the objects left over when there are more than slots.
     """
     if object_ids.shape[-2:] != slot_masks.shape[-2:]:
         object_ids = torch.nn.functional.interpolate(
@@ -36,6 +44,9 @@ def matched_mask_nll(slot_masks: Tensor, object_ids: Tensor, valid: Tensor, eps:
     frames, objects, slots = [], [], []
     for frame, rows in enumerate(np.flatnonzero(row) for row in present):
         matched, slot = linear_sum_assignment(costs[frame, rows])
+        if unmatched == "best_slot":
+            left = np.setdiff1d(np.arange(len(rows)), matched)
+            matched, slot = np.append(matched, left), np.append(slot, costs[frame, rows[left]].argmin(-1))
         frames += [frame] * len(slot)
         objects += rows[matched].tolist()
         slots += slot.tolist()

@@ -43,6 +43,25 @@ def test_with_more_objects_than_slots_the_best_fitting_objects_are_matched():
     assert loss < 0.01
 
 
+def test_best_slot_supervises_the_objects_left_over_and_a_slot_that_spreads_over_them():
+    # Two slots, three objects: slot 0 covers object 0 and spreads over object 1, slot 1 covers object 2.
+    spread = masks_of(IDS, [0, 2]).clamp(min=1e-3)
+    spread[:, :, 0][:, :, :, IDS[0, 0] == 1] = 1.0
+    spread = spread / spread.sum(dim=2, keepdim=True)
+    assert matched_mask_nll(spread, IDS, VALID, "best_slot") < 0.01  # object 1 joins slot 0: no cost
+    confined = masks_of(IDS, [0, 2]).clamp(min=1e-3)  # no slot covers object 1
+    confined = confined / confined.sum(dim=2, keepdim=True)
+    assert matched_mask_nll(confined, IDS, VALID) < 0.01  # left unsupervised: no cost either
+    # Supervised: object 1's pixels are split evenly between the slots, -log(1/2), averaged over 3 objects.
+    loss = matched_mask_nll(confined, IDS, VALID, "best_slot")
+    torch.testing.assert_close(loss, torch.tensor(math.log(2) / 3), atol=0.01, rtol=0)
+
+
+def test_an_unknown_unmatched_mode_names_the_choices():
+    with pytest.raises(ConfigError, match="savi_mask_loss_unmatched.*best_slot"):
+        tiny_config(savi_mask_loss_unmatched="ignore")
+
+
 def test_invalid_frames_do_not_count_and_the_loss_has_a_gradient():
     ids = torch.cat([IDS, IDS], dim=1)
     logits = torch.zeros(1, 2, 3, 1, 4, 4, requires_grad=True)
