@@ -20,18 +20,23 @@ def load_checkpoint(
     model_file: str,
     map_location: str,
     strict: bool,
-    restartable: Callable[[str, dict[str, Tensor]], bool] | None = None,
+    starts_afresh: Callable[[str, dict[str, Tensor], bool], bool] | None = None,
 ) -> nn.Module:
-    """`PreTrainedPolicy._load_as_safetensor` with clear errors. A weight of another shape is an error unless
-    `restartable(name, weights)`: then it is left out and its module keeps its fresh initialisation."""
+    """`PreTrainedPolicy._load_as_safetensor` with clear errors. A weight for which `starts_afresh(name,
+    weights, shape_differs)` holds is not loaded: its module keeps `model`'s fresh initialisation. Any other
+    weight of another shape is an error."""
     weights = read_weights(model_file, resolve_safetensors_device(map_location))
-    mismatched = []
-    for name in mismatched_shapes(model, weights):
-        if restartable is not None and restartable(name, weights):
-            logging.info(f"{name} has another shape in {model_file} and is not loaded: it starts afresh")
-            del weights[name]
-        else:
-            mismatched.append(name)
+    if starts_afresh is not None:
+        own = model.state_dict()
+        fresh = [
+            name
+            for name in weights
+            if name in own and starts_afresh(name, weights, weights[name].shape != own[name].shape)
+        ]
+        weights |= {name: own[name] for name in fresh}
+        if fresh:
+            logging.info(f"{len(fresh)} weights of {model_file} start afresh (a stage it never trained)")
+    mismatched = mismatched_shapes(model, weights)
     if mismatched:
         raise shape_mismatch_error(model, model.config, model_file, weights, mismatched)
     missing, unexpected = model.load_state_dict(weights, strict=strict)

@@ -64,6 +64,9 @@ class SlotMPCConfig(GoalImageConfig):
     predictor_heads: int = 8
     predictor_head_dim: int = 64
     predictor_mlp_dim: int = 1024
+    # Start cOCVP's output layer (its residual update of the slots) at zero, so that the untrained model
+    # predicts slots held still; off: PyTorch's default initialisation, an update of about 0.5 per dim.
+    predictor_zero_init_head: bool = False
 
     # --- Policy prior.
     policy_token_dim: int = 256

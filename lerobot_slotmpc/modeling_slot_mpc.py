@@ -129,7 +129,9 @@ class SlotMPCPolicy(PreTrainedPolicy):
         self.goal_picture = GoalPicture(config)  # --policy.goal_image, read now
         self.scene = build_scene_model(config)
         io = {"slot_dim": self.scene.slot_dim, "action_dim": action_dim_of(config)}
-        self.dynamics = ActionConditionedPredictor(**io, **transformer_sizes(config, "predictor"))
+        self.dynamics = ActionConditionedPredictor(
+            **io, **transformer_sizes(config, "predictor"), zero_init_head=config.predictor_zero_init_head
+        )
         self.prior = SlotPolicy(**io, **transformer_sizes(config, "policy"))
         # One flag per stage, saved with the weights: which modules have been trained so far.
         self.register_buffer("trained_stages", torch.zeros(len(STAGES), dtype=torch.bool))
@@ -251,15 +253,19 @@ class SlotMPCPolicy(PreTrainedPolicy):
 
     @classmethod
     def _load_as_safetensor(cls, model, model_file: str, map_location: str, strict: bool):
-        """LeRobot's weight loading with clear errors; weights of another shape in a stage the checkpoint never
-        trained (e.g. a savi checkpoint made on other actions) are left out, so that stage starts afresh."""
-        return load_checkpoint(model, model_file, map_location, strict, model._untrained_in_checkpoint)
+        """LeRobot's weight loading with clear errors; some untrained weights start afresh (`_starts_afresh`)."""
+        return load_checkpoint(model, model_file, map_location, strict, model._starts_afresh)
 
-    def _untrained_in_checkpoint(self, name: str, weights: dict[str, Tensor]) -> bool:
-        """Whether checkpoint weight `name` belongs to a stage the checkpoint's `trained_stages` marks untrained."""
+    def _starts_afresh(self, name: str, weights: dict[str, Tensor], shape_differs: bool) -> bool:
+        """Whether checkpoint weight `name` keeps this policy's initialisation instead: it belongs to a stage
+        the checkpoint's `trained_stages` marks untrained, and that stage is the one this policy trains (so a
+        stage starts from its configured initialisation) or the weight's shape differs (as in a savi
+        checkpoint made on other actions)."""
         module = getattr(self, name.split(".", 1)[0], None)
         stage = next((stage for stage in STAGES if self._stage_module(stage) is module), None)
-        return stage is not None and not weights["trained_stages"][STAGES.index(stage)]
+        if stage is None or weights["trained_stages"][STAGES.index(stage)]:
+            return False
+        return shape_differs or stage == self.config.stage
 
     def generate_model_card(self, *args, **kwargs) -> ModelCard:
         card = super().generate_model_card(*args, **kwargs)

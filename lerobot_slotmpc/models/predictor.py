@@ -36,6 +36,7 @@ class ActionConditionedPredictor(nn.Module):
         num_heads: int = 8,
         head_dim: int = 64,
         mlp_dim: int = 1024,
+        zero_init_head: bool = False,
     ):
         super().__init__()
         self.token_dim = token_dim
@@ -45,6 +46,9 @@ class ActionConditionedPredictor(nn.Module):
             TransformerLayer(token_dim, num_heads, head_dim, mlp_dim) for _ in range(num_layers)
         )
         self.head = nn.Sequential(nn.LayerNorm(token_dim), nn.Linear(token_dim, slot_dim))
+        if zero_init_head:  # the untrained model predicts slots held still
+            nn.init.zeros_(self.head[-1].weight)
+            nn.init.zeros_(self.head[-1].bias)
 
     def new_cache(self) -> KVCache:
         """An empty key/value cache, one per layer."""

@@ -32,9 +32,16 @@ def tiny_savi(image_size=32, broadcast=8, **choices) -> SAVi:
     ).eval()
 
 
-def tiny_predictor() -> ActionConditionedPredictor:
+def tiny_predictor(**choices) -> ActionConditionedPredictor:
     return ActionConditionedPredictor(
-        slot_dim=DIM, action_dim=ACTIONS, token_dim=32, num_layers=2, num_heads=2, head_dim=16, mlp_dim=64
+        slot_dim=DIM,
+        action_dim=ACTIONS,
+        token_dim=32,
+        num_layers=2,
+        num_heads=2,
+        head_dim=16,
+        mlp_dim=64,
+        **choices,
     ).eval()
 
 
@@ -116,6 +123,16 @@ def test_predictor_rollout_is_the_same_with_and_without_autograd():
     with torch.no_grad():
         cached_in_place = predictor.rollout(slots, actions)
     torch.testing.assert_close(predictor.rollout(slots, actions.requires_grad_()), cached_in_place)
+
+
+def test_a_zero_initialised_predictor_holds_the_slots_still_and_can_learn():
+    predictor = tiny_predictor(zero_init_head=True)
+    slots, actions = torch.randn(2, SLOTS, DIM), torch.randn(2, 5, ACTIONS)
+    predicted = predictor.rollout(slots, actions)
+    torch.testing.assert_close(predicted, slots[:, None].expand_as(predicted), rtol=0, atol=0)
+    (predicted - 1).pow(2).sum().backward()
+    assert predictor.head[-1].weight.grad.abs().sum() > 0
+    assert not torch.equal(tiny_predictor().rollout(slots, actions)[:, 0], slots)  # PyTorch's default init
 
 
 def test_predictor_batch_elements_are_independent():

@@ -93,6 +93,18 @@ def test_untrained_stages_of_another_action_size_start_afresh(tmp_path):
     assert policy.dynamics.action_proj.in_features == 7 and policy.prior.head[-1].out_features == 7
 
 
+def test_untrained_stages_start_from_the_loading_policys_initialisation(tmp_path):
+    savi = SlotMPCPolicy(tiny_config())  # its dynamics head at PyTorch's default initialisation
+    savi.trained_stages[0] = True
+    savi.save_pretrained(tmp_path)
+    policy = SlotMPCPolicy.from_pretrained(
+        tmp_path, config=tiny_config(stage="dynamics", predictor_zero_init_head=True)
+    )
+    assert not policy.dynamics.head[-1].weight.any()
+    for a, b in zip(savi.scene.state_dict().values(), policy.scene.state_dict().values(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
 def test_gcbc_for_another_action_size_gives_the_reason_and_fix(tmp_path):
     tiny_gcbc().save_pretrained(tmp_path)
     with pytest.raises(ValueError, match=r"trained on 4-d actions, but this run's 'action' has 7 dims"):
