@@ -50,6 +50,7 @@ class SlotMPCConfig(GoalImageConfig):
     decoder_channels: int = 64
     decoder_broadcast_size: int = 8
     decoder_resolution: int | None = None  # decode at this size, then resize bilinearly; None: image_size
+    decoder_conv_layers: int = 1  # 5x5 stride-1 convolutions after the decoder's upsampling ones
     transition_heads: int = 4
     transition_mlp_dim: int = 512
     # "post": the original SAVi's post-LN transition; "pre": PlaySlot's pre-LN one, whose slots tracked past
@@ -163,7 +164,7 @@ class SlotMPCConfig(GoalImageConfig):
                 ("savi_mask_loss_unmatched", self.savi_mask_loss_unmatched, UNMATCHED_OBJECTS),
             ):
                 require_choice(name, value, choices)
-            self._check_planner_sizes()
+            self._check_counts()
             for name in ("savi_mask_loss_weight", "savi_attention_mask_loss_weight"):
                 if getattr(self, name) < 0:
                     raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}.")
@@ -173,8 +174,8 @@ class SlotMPCConfig(GoalImageConfig):
                     f"'{self.scene_model}' does not have: use scene_model=savi or set the weight to 0."
                 )
 
-    def _check_planner_sizes(self) -> None:
-        for name in ("gradient_iterations", "slot_burn_in", "goal_tracking_steps"):
+    def _check_counts(self) -> None:
+        for name in ("gradient_iterations", "slot_burn_in", "goal_tracking_steps", "decoder_conv_layers"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be at least 0, got {getattr(self, name)}.")
         for name in ("mppi_iterations", "gradient_horizon", "mppi_horizon"):

@@ -64,6 +64,7 @@ def build_scene_model(config: SlotMPCConfig) -> SceneModel:
         decoder_channels=config.decoder_channels,
         decoder_broadcast_size=config.decoder_broadcast_size,
         decoder_resolution=config.decoder_resolution,
+        decoder_conv_layers=config.decoder_conv_layers,
         slot_mlp_dim=config.slot_mlp_dim,
         transition_heads=config.transition_heads,
         transition_mlp_dim=config.transition_mlp_dim,

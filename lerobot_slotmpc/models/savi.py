@@ -96,8 +96,9 @@ class ConvEncoder(nn.Module):
 class BroadcastDecoder(nn.Module):
     """Spatial broadcast decoder: each slot is tiled on a small grid and upsampled to RGB + a mask logit.
 
-    The transposed convolutions upsample to `resolution` (default: the image size); a smaller resolution
-    decodes there and bilinearly resizes the RGB and mask logits to the image size, which is cheaper.
+    The transposed convolutions upsample to `resolution` (default: the image size), followed by
+    `conv_layers` stride-1 convolutions; a smaller resolution decodes there and bilinearly resizes the RGB
+    and mask logits to the image size, which is cheaper.
     """
 
     def __init__(
@@ -107,6 +108,7 @@ class BroadcastDecoder(nn.Module):
         channels: int,
         broadcast_size: int,
         resolution: int | None = None,
+        conv_layers: int = 1,
     ):
         super().__init__()
         resolution = resolution or image_size
@@ -125,7 +127,10 @@ class BroadcastDecoder(nn.Module):
                 nn.ReLU(),
             ]
             in_channels = channels
-        layers += [nn.Conv2d(in_channels, channels, 5, padding=2), nn.ReLU(), nn.Conv2d(channels, 4, 1)]
+        for _ in range(conv_layers):
+            layers += [nn.Conv2d(in_channels, channels, 5, padding=2), nn.ReLU()]
+            in_channels = channels
+        layers.append(nn.Conv2d(in_channels, 4, 1))
         self.cnn = nn.Sequential(*layers)
 
     def forward(self, slots: Tensor) -> SceneDecoding:
@@ -166,6 +171,7 @@ class SAVi(SceneModel):
         transition_mlp_dim: int,
         encoder_downsample: int = 1,
         decoder_resolution: int | None = None,
+        decoder_conv_layers: int = 1,
         first_iterations: int = 3,
         iterations: int = 1,
         slot_init: str = "learned",
@@ -193,7 +199,12 @@ class SAVi(SceneModel):
             norm_first=transition_norm == "pre",
         )
         self.decoder = BroadcastDecoder(
-            slot_dim, image_size, decoder_channels, decoder_broadcast_size, decoder_resolution
+            slot_dim,
+            image_size,
+            decoder_channels,
+            decoder_broadcast_size,
+            decoder_resolution,
+            decoder_conv_layers,
         )
 
     def encode_frame(self, frame: Tensor, prev_slots: Tensor | None = None) -> Tensor:

@@ -148,6 +148,7 @@ def test_predictor_batch_elements_are_independent():
     [
         {"broadcast": 8},
         {"broadcast": 32},
+        {"broadcast": 32, "decoder_conv_layers": 3},
         {"broadcast": 8, "encoder_downsample": 2, "decoder_resolution": 16},
     ],
 )
@@ -160,6 +161,13 @@ def test_savi_shapes_and_masks_sum_to_one(sizes):
     assert decoded.image.shape == (2, 3, 3, 32, 32)
     assert decoded.slot_rgb.shape == (2, 3, SLOTS, 3, 32, 32)
     torch.testing.assert_close(decoded.slot_masks.sum(dim=2), torch.ones(2, 3, 1, 32, 32))
+
+
+def test_decoder_conv_layers_are_stride_one_5x5_convolutions_after_the_upsampling():
+    convs = [
+        m for m in tiny_savi(broadcast=8, decoder_conv_layers=3).decoder.cnn if type(m) is torch.nn.Conv2d
+    ]
+    assert [(c.kernel_size, c.stride) for c in convs] == [((5, 5), (1, 1))] * 3 + [((1, 1), (1, 1))]
 
 
 def test_savi_tracks_slots_recursively():
