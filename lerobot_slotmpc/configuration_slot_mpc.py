@@ -9,7 +9,7 @@ from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig, L
 from .config_errors import raised_as_config_errors
 from .goal_image import GoalImageConfig
 from .models.blocks import require_choice
-from .models.mask_supervision import UNMATCHED_OBJECTS
+from .models.mask_supervision import MASK_LOSS_AVERAGES, UNMATCHED_OBJECTS
 from .models.savi import SLOT_INITS, TRANSITION_NORMS
 
 STAGES = ("savi", "dynamics", "policy")
@@ -97,6 +97,9 @@ class SlotMPCConfig(GoalImageConfig):
     # In both losses, the objects left over when a frame has more objects than slots: "unsupervised", or
     # "best_slot" (each joins the slot that fits it best, so no slot covers an unmatched background for free).
     savi_mask_loss_unmatched: str = "unsupervised"
+    # ... and how their terms are averaged: "object" (each object alike, so a small object's pixels weigh
+    # more) or "pixel" (a segmentation cross-entropy, every pixel alike).
+    savi_mask_loss_average: str = "object"
     segmentation_key: str = "observation.segmentation"
 
     # --- Optimisation (Adam; the paper's per-stage settings).
@@ -162,6 +165,7 @@ class SlotMPCConfig(GoalImageConfig):
                 ("mppi_weighting", self.mppi_weighting, MPPI_WEIGHTINGS),
                 ("planning_dtype", self.planning_dtype, PLANNING_DTYPES),
                 ("savi_mask_loss_unmatched", self.savi_mask_loss_unmatched, UNMATCHED_OBJECTS),
+                ("savi_mask_loss_average", self.savi_mask_loss_average, MASK_LOSS_AVERAGES),
             ):
                 require_choice(name, value, choices)
             self._check_counts()

@@ -214,8 +214,8 @@ class SlotMPCPolicy(PreTrainedPolicy):
 
     def _savi_loss(self, batch, frames, valid) -> tuple[Tensor, dict[str, float]]:
         """Reconstruction of the clip, plus the weakly supervised mask losses that are switched on."""
-        mask_weight = self.config.savi_mask_loss_weight
-        attention_weight = self.config.savi_attention_mask_loss_weight
+        config = self.config
+        mask_weight, attention_weight = config.savi_mask_loss_weight, config.savi_attention_mask_loss_weight
         if attention_weight:
             slots, attention = self.scene.attend_video(frames)
         else:
@@ -229,7 +229,9 @@ class SlotMPCPolicy(PreTrainedPolicy):
         ):
             if weight:
                 ids = self._object_ids(batch, f"savi_{name}_weight")
-                mask_loss = matched_mask_nll(masks, ids, valid, self.config.savi_mask_loss_unmatched)
+                mask_loss = matched_mask_nll(
+                    masks, ids, valid, config.savi_mask_loss_unmatched, config.savi_mask_loss_average
+                )
                 loss = loss + weight * mask_loss
                 info[name] = mask_loss.item()
         return loss, info

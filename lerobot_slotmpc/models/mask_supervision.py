@@ -4,7 +4,9 @@ Each ground-truth object of a frame is matched to one slot (Hungarian, on the ob
 mask probability), and the loss is that matched negative log probability, averaged over the supervised
 objects. With more objects than slots the objects that fit worst stay unmatched: unsupervised, or each joins
 the slot that fits it best (`unmatched="best_slot"`), so that every pixel is supervised and no slot can
-spread over an unmatched object (such as the background) at no cost. The masks can be
+spread over an unmatched object (such as the background) at no cost. Averaged per object, a small object's
+pixels weigh more than a large one's, so a slot may cover a small object generously; averaged per pixel
+(`average="pixel"`), the loss is a segmentation cross-entropy, every pixel alike. The masks can be
 the decoder's or Slot Attention's (on the coarser feature grid: the object ids are resized to the masks'
 grid, nearest pixel). Only training uses it: a trained model still needs nothing but camera frames.
 """
@@ -16,12 +18,20 @@ from torch import Tensor
 
 # What happens to the objects the matching leaves over (more objects than slots).
 UNMATCHED_OBJECTS = ("unsupervised", "best_slot")
+# How the supervised objects' terms are averaged: each object alike, or each pixel alike.
+MASK_LOSS_AVERAGES = ("object", "pixel")
 
 
 def matched_mask_nll(
-    slot_masks: Tensor, object_ids: Tensor, valid: Tensor, unmatched: str = "unsupervised", eps: float = 1e-6
+    slot_masks: Tensor,
+    object_ids: Tensor,
+    valid: Tensor,
+    unmatched: str = "unsupervised",
+    average: str = "object",
+    eps: float = 1e-6,
 ) -> Tensor:
-    """Mean over frames and supervised objects of -log(mask of the object's slot), averaged over its pixels.
+    """-log(mask of the object's slot), averaged over each supervised object's pixels and then over the
+    objects of all frames ("object"), or over all their pixels ("pixel").
 
     Args:
         slot_masks: (B, T, N, 1, H, W) slot masks summing to 1 over N.
@@ -29,6 +39,7 @@ def matched_mask_nll(
             to (H, W) by the nearest pixel if they differ.
         valid: (B, T) bool, the frames that count.
         unmatched: one of `UNMATCHED_OBJECTS`, for the objects left over when there are more than slots.
+        average: one of `MASK_LOSS_AVERAGES`.
     """
     if object_ids.shape[-2:] != slot_masks.shape[-2:]:
         object_ids = torch.nn.functional.interpolate(
@@ -52,4 +63,8 @@ def matched_mask_nll(
         slots += slot.tolist()
     if not frames:
         return mean_nll.sum() * 0
-    return mean_nll[frames, objects, slots].mean()
+    supervised = mean_nll[frames, objects, slots]
+    if average == "object":
+        return supervised.mean()
+    weights = pixels[frames, objects]
+    return (supervised * weights).sum() / weights.sum()

@@ -57,9 +57,20 @@ def test_best_slot_supervises_the_objects_left_over_and_a_slot_that_spreads_over
     torch.testing.assert_close(loss, torch.tensor(math.log(2) / 3), atol=0.01, rtol=0)
 
 
-def test_an_unknown_unmatched_mode_names_the_choices():
-    with pytest.raises(ConfigError, match="savi_mask_loss_unmatched.*best_slot"):
-        tiny_config(savi_mask_loss_unmatched="ignore")
+def test_pixel_averaging_weighs_every_pixel_alike():
+    # Object 1 (4 pixels) split evenly between two slots, objects 0 (4 pixels) and 2 (8 pixels) perfect.
+    confined = masks_of(IDS, [0, 2]).clamp(min=1e-3)
+    confined = confined / confined.sum(dim=2, keepdim=True)
+    loss = matched_mask_nll(confined, IDS, VALID, "best_slot", "pixel")
+    torch.testing.assert_close(loss, torch.tensor(math.log(2) * 4 / 16), atol=0.01, rtol=0)
+
+
+@pytest.mark.parametrize(
+    ("field", "choice"), [("savi_mask_loss_unmatched", "best_slot"), ("savi_mask_loss_average", "pixel")]
+)
+def test_an_unknown_mask_loss_choice_names_the_choices(field, choice):
+    with pytest.raises(ConfigError, match=f"{field}.*{choice}"):
+        tiny_config(**{field: "ignore"})
 
 
 def test_invalid_frames_do_not_count_and_the_loss_has_a_gradient():
