@@ -18,6 +18,10 @@ A setting is the checkpoint's planner config with `--set` applied, then one `--c
 - reduction: the median over problems of 1 - planned / initial cost;
 - action change: the mean and max absolute change of the executed (first) action from the initial plan's;
 - gradient norm: the mean norm of the cost's gradient with respect to the initial plan (H, A);
+- toward the recorded action (the episode's own action at that step; a demonstration on an expert split):
+  the mean cosine between the executed action's change and the recorded minus the initial action (0 where
+  nothing changed: does the planner correct the prior toward the demonstration?), and the mean distance of
+  the initial and of the planned executed action to the recorded one;
 - ms per plan: the median time of one plan (not counting the measurements).
 
 One line per setting, then the result as one JSON object on the last line.
@@ -31,6 +35,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 import torch
+import torch.nn.functional as F  # noqa: N812
 from torch import Tensor
 
 from ..config_errors import ConfigError
@@ -62,12 +67,25 @@ def planner_with(policy: SlotMPCPolicy, settings: dict) -> Planner:
     return Planner(config, scene=policy.scene, dynamics=policy.dynamics, prior=policy.prior)
 
 
-def measure(planner: Planner, slots: Tensor, goal_slots: Tensor) -> dict[str, Tensor]:
+def toward_recorded(initial: Tensor, planned: Tensor, recorded: Tensor) -> dict[str, Tensor]:
+    """Per problem, of executed actions (B, A): the cosine between the planner's change of the action and
+    the recorded minus the initial action (0 for no change), and both actions' distances to the recorded."""
+    return {
+        "recorded_cosine": F.cosine_similarity(planned - initial, recorded - initial, dim=-1),
+        "recorded_distance_initial": (initial - recorded).norm(dim=-1),
+        "recorded_distance_planned": (planned - recorded).norm(dim=-1),
+    }
+
+
+def measure(
+    planner: Planner, slots: Tensor, goal_slots: Tensor, recorded: Tensor | None = None
+) -> dict[str, Tensor]:
     """Plan each of B problems (slots and goal slots (B, N, D)) alone; per problem: the initial and planned
-    costs (B,), the executed action's absolute change (B, A), the initial plan's gradient norm (B,) and the
-    seconds the plan took (B,)."""
+    costs (B,), the executed action's absolute change (B, A), the initial plan's gradient norm (B,), the
+    seconds the plan took (B,), and with `recorded` actions (B, A) `toward_recorded`'s (B,) values."""
     rows = []
-    for one, goal in zip(slots.split(1), goal_slots.split(1), strict=True):
+    recorded = [None] * len(slots) if recorded is None else recorded.split(1)
+    for one, goal, action in zip(slots.split(1), goal_slots.split(1), recorded, strict=True):
         planner.reset()
         initial = planner.initial_plan(one, goal)
         start = time.perf_counter()
@@ -84,6 +102,8 @@ def measure(planner: Planner, slots: Tensor, goal_slots: Tensor) -> dict[str, Te
                 "seconds": torch.tensor([seconds]),
             }
         )
+        if action is not None:
+            rows[-1] |= toward_recorded(initial.actions[:, 0], planned[:, 0], action)
     return {key: torch.cat([row[key] for row in rows]) for key in rows[0]}
 
 
@@ -99,7 +119,10 @@ def summarize(measures: dict[str, Tensor]) -> dict[str, float]:
         "action_change_max": measures["action_change"].max().item(),
         "gradient_norm_mean": measures["gradient_norm"].mean().item(),
         "ms_per_plan": median(measures["seconds"]) * 1000,
-    }
+    } | {f"{key}_mean": measures[key].mean().item() for key in RECORDED if key in measures}
+
+
+RECORDED = ("recorded_cosine", "recorded_distance_initial", "recorded_distance_planned")
 
 
 def problem_steps(length: int, count: int) -> list[int]:
@@ -112,19 +135,20 @@ def problem_steps(length: int, count: int) -> list[int]:
 @torch.no_grad()
 def held_out_problems(
     policy: SlotMPCPolicy, reader: EpisodeReader, episodes: int, steps_per_episode: int
-) -> tuple[Tensor, Tensor, list[list[int]]]:
-    """Tracked slots (P, N, D) and goal images (P, 3, S, S) of the problems, and the steps taken per
-    episode."""
+) -> tuple[Tensor, Tensor, Tensor, list[list[int]]]:
+    """Tracked slots (P, N, D), goal images (P, 3, S, S) and recorded actions (P, A) of the problems, and
+    the steps taken per episode."""
     device = next(policy.parameters()).device
-    slots, goals, steps_taken = [], [], []
+    slots, goals, actions, steps_taken = [], [], [], []
     for episode in range(episodes):
         frames = reader.frames(episode).to(device)
         steps = problem_steps(len(frames), steps_per_episode)
         tracked = track_episode(policy.scene, frames[None, : steps[-1] + 1], policy.config.slot_burn_in)[0]
         slots.append(tracked[steps])
         goals.append(frames[-1:].expand(len(steps), -1, -1, -1))
+        actions.append(reader.actions(episode)[steps].to(device))
         steps_taken.append(steps)
-    return torch.cat(slots), torch.cat(goals), steps_taken
+    return torch.cat(slots), torch.cat(goals), torch.cat(actions), steps_taken
 
 
 def planning_quality(
@@ -147,11 +171,11 @@ def planning_quality(
     results = []
     with torch.random.fork_rng():  # the same slot initialisations and MPPI draws on every run
         torch.manual_seed(0)
-        slots, goal_images, steps = held_out_problems(policy, reader, count, steps_per_episode)
+        slots, goal_images, recorded, steps = held_out_problems(policy, reader, count, steps_per_episode)
         for setting, planner in zip(settings, planners, strict=True):
             torch.manual_seed(0)
             goals = parse_goal(policy.scene, goal_images, slots, planner.config.goal_tracking_steps)
-            measures = measure(planner, slots, goals)
+            measures = measure(planner, slots, goals, recorded)
             results.append({"setting": setting, "planner": planner.config.planner, **summarize(measures)})
     return {"problems": len(slots), "episodes": count, "steps": steps, "settings": results}
 
@@ -163,7 +187,9 @@ def format_setting(result: dict) -> str:
         f"{label} [{result['planner']}]: cost {result['initial_cost']:.4g} -> {result['planned_cost']:.4g} "
         f"(median reduction {100 * result['median_reduction']:.1f}%), first action change mean "
         f"{result['action_change_mean']:.4f} max {result['action_change_max']:.4f}, gradient norm "
-        f"{result['gradient_norm_mean']:.4g}, {result['ms_per_plan']:.1f} ms per plan"
+        f"{result['gradient_norm_mean']:.4g}, {result['ms_per_plan']:.1f} ms per plan; toward the recorded "
+        f"action: cosine {result['recorded_cosine_mean']:.3f}, distance "
+        f"{result['recorded_distance_initial_mean']:.4f} -> {result['recorded_distance_planned_mean']:.4f}"
     )
 
 

@@ -12,6 +12,7 @@ from lerobot_slotmpc.evaluation.planning_quality import (
     planner_with,
     planning_quality,
     summarize,
+    toward_recorded,
 )
 from tests.policy.helpers import random_observation, trained_policy, write_synthetic_dataset
 
@@ -73,6 +74,17 @@ def test_cli_compares_settings_on_held_out_frames(tmp_path, tiny_checkpoint, cap
     assert still["setting"] == {"planner": "gradient", "gradient_iterations": 0}
     assert still["action_change_max"] == 0 and adam["action_change_max"] > 0
     assert adam["median_reduction"] > 0.05 and adam["ms_per_plan"] > 0
+    assert still["recorded_cosine_mean"] == 0 and adam["recorded_cosine_mean"] != 0
+    assert still["recorded_distance_initial_mean"] == still["recorded_distance_planned_mean"] > 0
+
+
+def test_toward_recorded_scores_the_change_of_the_executed_action():
+    initial, recorded = torch.zeros(3, 2), torch.tensor([[1.0, 0.0]]).expand(3, 2)
+    planned = torch.tensor([[0.5, 0.0], [0.0, 0.5], [0.0, 0.0]])  # toward, across, unchanged
+    measures = toward_recorded(initial, planned, recorded)
+    torch.testing.assert_close(measures["recorded_cosine"], torch.tensor([1.0, 0.0, 0.0]))
+    torch.testing.assert_close(measures["recorded_distance_initial"], torch.ones(3))
+    torch.testing.assert_close(measures["recorded_distance_planned"], torch.tensor([0.5, 1.25**0.5, 1.0]))
 
 
 def test_cli_names_a_bad_setting(tmp_path, capsys):
