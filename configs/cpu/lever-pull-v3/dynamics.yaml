@@ -5,6 +5,10 @@ dataset:
 policy:
   path: outputs/cpu/lever-pull-v3/savi/checkpoints/last/pretrained_model
   stage: dynamics
+  # cOCVP's residual update starts at zero, so the untrained model holds the slots still (paper profile:
+  # PyTorch's default init). Session 13, button-press, step 450: slot error 0.00065 against 0.00182 with
+  # the default init, 0.00086 for slots held still (docs/cpu_mask_supervised).
+  predictor_zero_init_head: true
 batch_size: 16
 num_workers: 2
 steps: 2000
