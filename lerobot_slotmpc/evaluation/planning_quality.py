@@ -22,6 +22,9 @@ A setting is the checkpoint's planner config with `--set` applied, then one `--c
   the mean cosine between the executed action's change and the recorded minus the initial action (0 where
   nothing changed: does the planner correct the prior toward the demonstration?), and the mean distance of
   the initial and of the planned executed action to the recorded one;
+- recorded plan preferred: the fraction of problems where the recorded actions over the planner's horizon
+  have a lower predicted goal cost than the initial plan (problems too near their episode's end not
+  counted): whether the model and objective rank a demonstration above the prior at all;
 - ms per plan: the median time of one plan (not counting the measurements).
 
 One line per setting, then the result as one JSON object on the last line.
@@ -30,6 +33,7 @@ One line per setting, then the result as one JSON object on the last line.
 import argparse
 import dataclasses
 import json
+import math
 import time
 from collections.abc import Iterable
 from pathlib import Path
@@ -82,17 +86,20 @@ def measure(
 ) -> dict[str, Tensor]:
     """Plan each of B problems (slots and goal slots (B, N, D)) alone; per problem: the initial and planned
     costs (B,), the executed action's absolute change (B, A), the initial plan's gradient norm (B,), the
-    seconds the plan took (B,), and with `recorded` actions (B, A) `toward_recorded`'s (B,) values."""
+    seconds the plan took (B,), and with the `recorded` actions from each problem's step on (B, L, A; NaN
+    past the episode's end) `toward_recorded`'s (B,) values and whether the recorded plan is preferred
+    (1 or 0; NaN where fewer than the planner's horizon of actions are recorded)."""
     rows = []
     recorded = [None] * len(slots) if recorded is None else recorded.split(1)
-    for one, goal, action in zip(slots.split(1), goal_slots.split(1), recorded, strict=True):
+    for one, goal, actions in zip(slots.split(1), goal_slots.split(1), recorded, strict=True):
         planner.reset()
         initial = planner.initial_plan(one, goal)
         start = time.perf_counter()
         planned = planner.plan(one, goal)
         seconds = time.perf_counter() - start
+        cost_of = planner.goal_cost(goal)
         with torch.no_grad():
-            cost = planner.goal_cost(goal)(planner.dynamics.rollout(one, planned)[:, -1:])[:, 0]
+            cost = cost_of(planner.dynamics.rollout(one, planned)[:, -1:])[:, 0]
         rows.append(
             {
                 "initial_cost": initial.cost,
@@ -102,8 +109,14 @@ def measure(
                 "seconds": torch.tensor([seconds]),
             }
         )
-        if action is not None:
-            rows[-1] |= toward_recorded(initial.actions[:, 0], planned[:, 0], action)
+        if actions is not None:
+            rows[-1] |= toward_recorded(initial.actions[:, 0], planned[:, 0], actions[:, 0])
+            plan, preferred = actions[:, : planner.horizon], initial.cost.new_full((1,), torch.nan)
+            if plan.shape[1] == planner.horizon and plan.isfinite().all():
+                with torch.no_grad():
+                    recorded_cost = cost_of(planner.dynamics.rollout(one, plan)[:, -1:])[:, 0]
+                preferred = (recorded_cost < initial.cost).float()
+            rows[-1]["recorded_plan_preferred"] = preferred
     return {key: torch.cat([row[key] for row in rows]) for key in rows[0]}
 
 
@@ -119,10 +132,20 @@ def summarize(measures: dict[str, Tensor]) -> dict[str, float]:
         "action_change_max": measures["action_change"].max().item(),
         "gradient_norm_mean": measures["gradient_norm"].mean().item(),
         "ms_per_plan": median(measures["seconds"]) * 1000,
-    } | {f"{key}_mean": measures[key].mean().item() for key in RECORDED if key in measures}
+    } | {f"{key}_mean": nan_to_none(measures[key].nanmean().item()) for key in RECORDED if key in measures}
 
 
-RECORDED = ("recorded_cosine", "recorded_distance_initial", "recorded_distance_planned")
+RECORDED = (
+    "recorded_cosine",
+    "recorded_distance_initial",
+    "recorded_distance_planned",
+    "recorded_plan_preferred",
+)
+
+
+def nan_to_none(value: float) -> float | None:
+    """JSON has no NaN: a mean over no problems is null."""
+    return None if math.isnan(value) else value
 
 
 def problem_steps(length: int, count: int) -> list[int]:
@@ -134,10 +157,10 @@ def problem_steps(length: int, count: int) -> list[int]:
 
 @torch.no_grad()
 def held_out_problems(
-    policy: SlotMPCPolicy, reader: EpisodeReader, episodes: int, steps_per_episode: int
+    policy: SlotMPCPolicy, reader: EpisodeReader, episodes: int, steps_per_episode: int, plan_length: int
 ) -> tuple[Tensor, Tensor, Tensor, list[list[int]]]:
-    """Tracked slots (P, N, D), goal images (P, 3, S, S) and recorded actions (P, A) of the problems, and
-    the steps taken per episode."""
+    """Tracked slots (P, N, D), goal images (P, 3, S, S) and the recorded actions from each problem's step
+    on (P, plan_length, A; NaN past the episode's end) of the problems, and the steps taken per episode."""
     device = next(policy.parameters()).device
     slots, goals, actions, steps_taken = [], [], [], []
     for episode in range(episodes):
@@ -146,7 +169,9 @@ def held_out_problems(
         tracked = track_episode(policy.scene, frames[None, : steps[-1] + 1], policy.config.slot_burn_in)[0]
         slots.append(tracked[steps])
         goals.append(frames[-1:].expand(len(steps), -1, -1, -1))
-        actions.append(reader.actions(episode)[steps].to(device))
+        recorded = reader.actions(episode).to(device)
+        padded = torch.cat([recorded, recorded.new_full((plan_length, recorded.shape[1]), torch.nan)])
+        actions.append(torch.stack([padded[step : step + plan_length] for step in steps]))
         steps_taken.append(steps)
     return torch.cat(slots), torch.cat(goals), torch.cat(actions), steps_taken
 
@@ -171,7 +196,10 @@ def planning_quality(
     results = []
     with torch.random.fork_rng():  # the same slot initialisations and MPPI draws on every run
         torch.manual_seed(0)
-        slots, goal_images, recorded, steps = held_out_problems(policy, reader, count, steps_per_episode)
+        length = max(planner.horizon for planner in planners)
+        slots, goal_images, recorded, steps = held_out_problems(
+            policy, reader, count, steps_per_episode, length
+        )
         for setting, planner in zip(settings, planners, strict=True):
             torch.manual_seed(0)
             goals = parse_goal(policy.scene, goal_images, slots, planner.config.goal_tracking_steps)
@@ -189,8 +217,13 @@ def format_setting(result: dict) -> str:
         f"{result['action_change_mean']:.4f} max {result['action_change_max']:.4f}, gradient norm "
         f"{result['gradient_norm_mean']:.4g}, {result['ms_per_plan']:.1f} ms per plan; toward the recorded "
         f"action: cosine {result['recorded_cosine_mean']:.3f}, distance "
-        f"{result['recorded_distance_initial_mean']:.4f} -> {result['recorded_distance_planned_mean']:.4f}"
+        f"{result['recorded_distance_initial_mean']:.4f} -> {result['recorded_distance_planned_mean']:.4f}, "
+        f"recorded plan preferred in {format_fraction(result['recorded_plan_preferred_mean'])} of problems"
     )
+
+
+def format_fraction(value: float | None) -> str:
+    return "none" if value is None else f"{100 * value:.0f}%"
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -76,6 +76,23 @@ def test_cli_compares_settings_on_held_out_frames(tmp_path, tiny_checkpoint, cap
     assert adam["median_reduction"] > 0.05 and adam["ms_per_plan"] > 0
     assert still["recorded_cosine_mean"] == 0 and adam["recorded_cosine_mean"] != 0
     assert still["recorded_distance_initial_mean"] == still["recorded_distance_planned_mean"] > 0
+    # 6-frame episodes, problems at steps 0 and 2, a horizon of 3: every recorded plan is long enough.
+    assert still["recorded_plan_preferred_mean"] in (0, 0.25, 0.5, 0.75, 1)
+
+
+def test_a_recorded_plan_is_preferred_where_the_model_predicts_it_nearer_the_goal(problems):
+    policy, slots, goals = problems
+    adam = planner_with(policy, {"gradient_optimizer": "adam", "gradient_step_size": 0.2})
+    with torch.no_grad():
+        cheaper = adam.plan(slots, goals)  # planned below 0.9x the prior's cost (the test above)
+    recorded = cheaper.clone()
+    recorded[2, -1] = torch.nan  # the third problem's episode ends before the horizon
+    still = planner_with(policy, {"gradient_iterations": 0})
+    measures = measure(still, slots, goals, recorded)
+    torch.testing.assert_close(measures["recorded_plan_preferred"][:2], torch.ones(2))
+    assert measures["recorded_plan_preferred"][2].isnan()
+    assert summarize(measures)["recorded_plan_preferred_mean"] == 1
+    assert summarize(measure(still, slots, goals, recorded[:, :1]))["recorded_plan_preferred_mean"] is None
 
 
 def test_toward_recorded_scores_the_change_of_the_executed_action():
