@@ -81,6 +81,12 @@ def toward_recorded(initial: Tensor, planned: Tensor, recorded: Tensor) -> dict[
     }
 
 
+@torch.no_grad()
+def predicted_cost(planner: Planner, slots: Tensor, goal_slots: Tensor, plan: Tensor) -> Tensor:
+    """The predicted goal cost (B,) of plans (B, H, A) rolled out by the planner's dynamics from slots."""
+    return planner.goal_cost(goal_slots)(planner.dynamics.rollout(slots, plan)[:, -1:])[:, 0]
+
+
 def measure(
     planner: Planner, slots: Tensor, goal_slots: Tensor, recorded: Tensor | None = None
 ) -> dict[str, Tensor]:
@@ -97,9 +103,7 @@ def measure(
         start = time.perf_counter()
         planned = planner.plan(one, goal)
         seconds = time.perf_counter() - start
-        cost_of = planner.goal_cost(goal)
-        with torch.no_grad():
-            cost = cost_of(planner.dynamics.rollout(one, planned)[:, -1:])[:, 0]
+        cost = predicted_cost(planner, one, goal, planned)
         rows.append(
             {
                 "initial_cost": initial.cost,
@@ -113,11 +117,22 @@ def measure(
             rows[-1] |= toward_recorded(initial.actions[:, 0], planned[:, 0], actions[:, 0])
             plan, preferred = actions[:, : planner.horizon], initial.cost.new_full((1,), torch.nan)
             if plan.shape[1] == planner.horizon and plan.isfinite().all():
-                with torch.no_grad():
-                    recorded_cost = cost_of(planner.dynamics.rollout(one, plan)[:, -1:])[:, 0]
-                preferred = (recorded_cost < initial.cost).float()
+                preferred = (predicted_cost(planner, one, goal, plan) < initial.cost).float()
             rows[-1]["recorded_plan_preferred"] = preferred
     return {key: torch.cat([row[key] for row in rows]) for key in rows[0]}
+
+
+RECORDED = (
+    "recorded_cosine",
+    "recorded_distance_initial",
+    "recorded_distance_planned",
+    "recorded_plan_preferred",
+)
+
+
+def nan_to_none(value: float) -> float | None:
+    """JSON has no NaN: a mean over no problems is null."""
+    return None if math.isnan(value) else value
 
 
 def summarize(measures: dict[str, Tensor]) -> dict[str, float]:
@@ -133,19 +148,6 @@ def summarize(measures: dict[str, Tensor]) -> dict[str, float]:
         "gradient_norm_mean": measures["gradient_norm"].mean().item(),
         "ms_per_plan": median(measures["seconds"]) * 1000,
     } | {f"{key}_mean": nan_to_none(measures[key].nanmean().item()) for key in RECORDED if key in measures}
-
-
-RECORDED = (
-    "recorded_cosine",
-    "recorded_distance_initial",
-    "recorded_distance_planned",
-    "recorded_plan_preferred",
-)
-
-
-def nan_to_none(value: float) -> float | None:
-    """JSON has no NaN: a mean over no problems is null."""
-    return None if math.isnan(value) else value
 
 
 def problem_steps(length: int, count: int) -> list[int]:
