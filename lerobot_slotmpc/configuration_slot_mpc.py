@@ -11,6 +11,7 @@ from .goal_image import GoalImageConfig
 from .models.blocks import require_choice
 from .models.mask_supervision import MASK_LOSS_AVERAGES, UNMATCHED_OBJECTS
 from .models.savi import SLOT_INITS, TRANSITION_NORMS
+from .models.slot_metric import SLOT_METRICS
 
 STAGES = ("savi", "dynamics", "policy")
 SCENE_MODELS = ("savi", "autoencoder")
@@ -87,6 +88,12 @@ class SlotMPCConfig(GoalImageConfig):
     slot_burn_in: int = 0
     image_loss_weight: float = 1.0
     slot_loss_weight: float = 1.0
+    # How cOCVP's slot loss measures an error: "euclidean" (the paper's MSE), or "whitened" (in units of
+    # how the training slots move over the horizon, so that the rare directions in which an object such as
+    # the hand moves weigh as much as the few in which the slots change most). `slot_whitening_eps` floors
+    # the change spectrum at that fraction of its mean.
+    slot_loss_metric: str = "euclidean"
+    slot_whitening_eps: float = 0.01
     # Weak supervision, off in the paper: weight of an auxiliary SAVi loss that pulls each slot's mask
     # toward the simulator object mask matched to it (per-pixel object ids under `segmentation_key`,
     # recorded by `python -m dataset_builders ... --masks`). Planning still needs only camera frames.
@@ -121,6 +128,9 @@ class SlotMPCConfig(GoalImageConfig):
     # The objective's reduction over matched slots and their features: "sum" (the paper's squared norm) or
     # "mean" (the sum divided by the number of terms, so the cost scale does not grow with slot or mask size).
     cost_reduction: str = "sum"
+    # The slot objectives' metric: "euclidean" (the paper's), or "whitened": slots matched and compared in
+    # units of how they moved in cOCVP's training data (its recorded statistics, `slot_whitening_eps`).
+    cost_metric: str = "euclidean"
     gradient_horizon: int = 8
     gradient_iterations: int = 3  # 0: the initial plan unchanged
     gradient_step_size: float = 1e-3  # the learning rate of every gradient_optimizer
@@ -166,12 +176,21 @@ class SlotMPCConfig(GoalImageConfig):
                 ("planning_dtype", self.planning_dtype, PLANNING_DTYPES),
                 ("savi_mask_loss_unmatched", self.savi_mask_loss_unmatched, UNMATCHED_OBJECTS),
                 ("savi_mask_loss_average", self.savi_mask_loss_average, MASK_LOSS_AVERAGES),
+                ("slot_loss_metric", self.slot_loss_metric, SLOT_METRICS),
+                ("cost_metric", self.cost_metric, SLOT_METRICS),
             ):
                 require_choice(name, value, choices)
             self._check_counts()
             for name in ("savi_mask_loss_weight", "savi_attention_mask_loss_weight"):
                 if getattr(self, name) < 0:
                     raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}.")
+            if self.cost_metric == "whitened" and not self.objective.startswith("slot_"):
+                raise ValueError(
+                    f"cost_metric=whitened measures slots, but objective '{self.objective}' compares decoded "
+                    "masks: use a slot_* objective or cost_metric=euclidean."
+                )
+            if self.slot_whitening_eps <= 0:
+                raise ValueError(f"slot_whitening_eps must be > 0, got {self.slot_whitening_eps}.")
             if self.savi_attention_mask_loss_weight and self.scene_model != "savi":
                 raise ValueError(
                     f"savi_attention_mask_loss_weight supervises Slot Attention, which scene_model "

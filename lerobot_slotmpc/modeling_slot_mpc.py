@@ -248,8 +248,15 @@ class SlotMPCPolicy(PreTrainedPolicy):
 
     def _dynamics_loss(self, slots, actions, frames, valid) -> tuple[Tensor, dict[str, float]]:
         """Roll cOCVP out from the first frame's slots; compare predicted slots and their decoded frames."""
-        predicted = self.dynamics.rollout(slots[:, 0], actions)
-        slot_loss = masked_mse(predicted, slots[:, 1:], valid)
+        predicted, target = self.dynamics.rollout(slots[:, 0], actions), slots[:, 1:]
+        metric = self.dynamics.change_metric
+        if self.training:
+            metric.observe((target - slots[:, :1])[valid])
+        if self.config.slot_loss_metric == "whitened":
+            whitening = metric.whitening(self.config.slot_whitening_eps)
+            slot_loss = masked_mse(predicted @ whitening, target @ whitening, valid)
+        else:
+            slot_loss = masked_mse(predicted, target, valid)
         image_loss = masked_mse(self.scene.decode(predicted).image, frames[:, 1:], valid)
         loss = self.config.image_loss_weight * image_loss + self.config.slot_loss_weight * slot_loss
         return loss, {"image_loss": image_loss.item(), "slot_loss": slot_loss.item()}

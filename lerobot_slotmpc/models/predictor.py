@@ -4,6 +4,7 @@ import torch
 from torch import Tensor, nn
 
 from .blocks import KeyValueCache, TransformerLayer, sinusoidal_encoding
+from .slot_metric import SlotChangeMetric
 
 # Keys/values of every layer for all time steps seen so far, one cache per layer.
 KVCache = list[KeyValueCache]
@@ -49,6 +50,8 @@ class ActionConditionedPredictor(nn.Module):
         if zero_init_head:  # the untrained model predicts slots held still
             nn.init.zeros_(self.head[-1].weight)
             nn.init.zeros_(self.head[-1].bias)
+        # How the slots it learns to predict move; recorded in training, saved with the weights.
+        self.change_metric = SlotChangeMetric(slot_dim)
 
     def new_cache(self) -> KVCache:
         """An empty key/value cache, one per layer."""

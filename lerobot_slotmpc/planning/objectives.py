@@ -36,15 +36,19 @@ OBJECTIVES = {
 
 
 def goal_cost(
-    name: str, scene: SceneModel, goal_slots: Tensor, reduction: str = "sum"
+    name: str, scene: SceneModel, goal_slots: Tensor, reduction: str = "sum", whitening: Tensor | None = None
 ) -> Callable[[Tensor], Tensor]:
     """The planning cost toward `goal_slots` (B, N, D): predicted slots (B, S, N, D) -> (B, S), lower is better.
 
     Predicted slots are matched to the goal slots in slot space; the distance is then taken between matched
     slots ("slot_*") or between their decoded masks ("mask_*"), and is differentiable through the matched
     pairs. Its terms (per slot and feature for the squared errors, per slot otherwise) are summed
-    (`reduction` "sum") or averaged ("mean"). The goal side is prepared once here.
+    (`reduction` "sum") or averaged ("mean"). With a `whitening` matrix (D, D), a slot objective matches and
+    compares slots @ whitening. The goal side is prepared once here.
     """
+    if whitening is not None:
+        cost = goal_cost(name, scene, goal_slots @ whitening, reduction)
+        return lambda predicted: cost(predicted @ whitening)
     on_masks, distance = OBJECTIVES[name]
 
     def features(slots: Tensor) -> Tensor:  # (..., N, D) -> (..., N, F)

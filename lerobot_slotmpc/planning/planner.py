@@ -105,7 +105,11 @@ class Planner:
 
     def goal_cost(self, goal_slots: Tensor) -> Callable[[Tensor], Tensor]:
         """The configured objective toward goal slots (B, N, D): predicted slots (B, S, N, D) -> (B, S)."""
-        return goal_cost(self.config.objective, self.scene, goal_slots, self.config.cost_reduction)
+        config = self.config
+        whitening = None
+        if config.cost_metric == "whitened":
+            whitening = self.dynamics.change_metric.whitening(config.slot_whitening_eps).to(goal_slots)
+        return goal_cost(config.objective, self.scene, goal_slots, config.cost_reduction, whitening)
 
     def initial_action(self, slots: Tensor) -> Tensor:
         """The initial plan's action (B, A) for slots (B, N, D): the policy prior's, or zeros."""

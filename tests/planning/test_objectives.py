@@ -3,6 +3,8 @@
 import pytest
 import torch
 
+from lerobot_slotmpc.config_errors import ConfigError
+from lerobot_slotmpc.configuration_slot_mpc import SlotMPCConfig
 from lerobot_slotmpc.planning.matching import gather_matched, match_slots
 from lerobot_slotmpc.planning.objectives import OBJECTIVES, goal_cost
 
@@ -56,3 +58,30 @@ def test_mean_reduction_averages_the_terms_of_the_sum(make_policy, encode, name)
         total = goal_cost(name, policy.scene, goal, "sum")(predicted)
         mean = policy.planner.goal_cost(goal)(predicted)
     torch.testing.assert_close(mean, total / (slots * features))
+
+
+def test_the_whitened_cost_weighs_the_directions_in_which_slots_rarely_moved(make_policy, encode):
+    policy = make_policy(cost_metric="whitened")
+    predicted, goal = encode(policy)
+    dim = goal.shape[-1]
+    scale = torch.ones(dim)
+    scale[0] = 100.0  # the slots moved 100x as much along dim 0 as along the others
+    policy.dynamics.change_metric.observe(torch.randn(20000, dim) * scale)
+    rare, common = torch.zeros(dim), torch.zeros(dim)
+    rare[1], common[0] = 1.0, 1.0
+    with torch.no_grad():
+        euclidean = goal_cost("slot_l2", policy.scene, goal)
+        whitened = policy.planner.goal_cost(goal)
+        for cost in (euclidean, whitened):
+            assert cost(goal[:, None]).abs().max() < 1e-6
+        assert (euclidean(goal[:, None] + rare) - euclidean(goal[:, None] + common)).abs().max() < 1e-4
+        assert (whitened(goal[:, None] + rare) > 50 * whitened(goal[:, None] + common)).all()
+
+
+def test_an_untrained_slot_metric_is_a_clear_planning_error(make_policy, encode):
+    policy = make_policy(cost_metric="whitened")
+    _, goal = encode(policy)
+    with pytest.raises(RuntimeError, match="no statistics of slot changes"):
+        policy.planner.goal_cost(goal)
+    with pytest.raises(ConfigError, match="objective .mask_l2. compares decoded masks: use a slot_"):
+        SlotMPCConfig(objective="mask_l2", cost_metric="whitened")

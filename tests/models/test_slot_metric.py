@@ -1,0 +1,32 @@
+"""The slot-change metric: its running statistics, and the whitening they define."""
+
+import pytest
+import torch
+
+from lerobot_slotmpc.models.slot_metric import SlotChangeMetric
+
+
+def test_the_running_second_moment_pools_equal_batches():
+    metric, batches = SlotChangeMetric(3), torch.randn(4, 10, 2, 3)
+    for changes in batches:
+        metric.observe(changes)
+    pooled = batches.reshape(-1, 3)
+    torch.testing.assert_close(metric.second_moment, pooled.T @ pooled / len(pooled))
+    metric.observe(torch.empty(0, 2, 3))  # a batch without valid steps changes nothing
+    assert metric.batches == 4
+
+
+def test_whitened_changes_weigh_every_direction_alike():
+    # Slots move a lot along one direction and little along the others, as the tracked slots do.
+    metric, changes = SlotChangeMetric(4), torch.randn(5000, 4) * torch.tensor([3.0, 0.01, 0.02, 0.05])
+    rotation = torch.linalg.qr(torch.randn(4, 4))[0]
+    metric.observe(changes @ rotation)
+    whitened = changes @ rotation @ metric.whitening(eps=1e-6)
+    torch.testing.assert_close(whitened.T @ whitened / len(whitened), torch.eye(4), atol=0.05, rtol=0)
+    floored = (changes @ rotation @ metric.whitening(eps=1.0)).pow(2).mean(0)
+    assert floored.max() < 1.0  # a large floor bounds the rare directions' weight
+
+
+def test_an_unmeasured_metric_names_the_fix():
+    with pytest.raises(RuntimeError, match="train the dynamics stage again"):
+        SlotChangeMetric(3).whitening(eps=0.01)
