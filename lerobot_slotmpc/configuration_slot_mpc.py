@@ -90,8 +90,8 @@ class SlotMPCConfig(GoalImageConfig):
     slot_loss_weight: float = 1.0
     # How cOCVP's slot loss measures an error: "euclidean" (the paper's MSE), or "whitened" (in units of
     # how the training slots move over the horizon, so that the rare directions in which an object such as
-    # the hand moves weigh as much as the few in which the slots change most). `slot_whitening_eps` floors
-    # the change spectrum at that fraction of its mean.
+    # the hand moves weigh as much as the few in which the slots change most). `slot_whitening_eps` adds
+    # that fraction of the change spectrum's mean to each of its eigenvalues.
     slot_loss_metric: str = "euclidean"
     slot_whitening_eps: float = 0.01
     # Weak supervision, off in the paper: weight of an auxiliary SAVi loss that pulls each slot's mask

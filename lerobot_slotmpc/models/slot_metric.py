@@ -30,8 +30,8 @@ class SlotChangeMetric(nn.Module):
         self.second_moment += (x.T @ x / len(x) - self.second_moment) / self.batches
 
     def whitening(self, eps: float) -> Tensor:
-        """The matrix W (D, D) for which x @ W is x in units of the observed changes. Every eigenvalue is
-        floored at `eps` times their mean, so directions in which slots never changed stay bounded."""
+        """The matrix W (D, D) for which x @ W is x in units of the observed changes. `eps` times the mean
+        eigenvalue is added to every eigenvalue, so directions in which slots never changed stay bounded."""
         if not self.measured:
             raise RuntimeError(
                 "This cOCVP has no statistics of slot changes (trained before they were recorded, or not yet "
