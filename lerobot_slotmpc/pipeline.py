@@ -98,6 +98,7 @@ class Job:
     configs: Path  # the profile's config folder for the task
     sizes: Sizes
     out: Path
+    eval_batch_size: int = 1  # environments per lerobot-eval batch, planned for in one call
 
     @property
     def data(self) -> Path:
@@ -196,7 +197,7 @@ def evaluate(job: Job, row: str, checkpoint: Path) -> Step:
     if job.sizes.episode_length is not None:
         command.append(f"--env.episode_length={job.sizes.episode_length}")
     command += [
-        "--eval.batch_size=1",
+        f"--eval.batch_size={min(job.eval_batch_size, job.sizes.eval_episodes)}",
         f"--output_dir={out}",
         f"--policy.planning_log={out / 'planning_times.jsonl'}",
     ]
@@ -250,6 +251,13 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
     )
     for size in fields(Sizes):
         parser.add_argument(f"--{size.name.replace('_', '-')}", type=int, help="overrides the profile")
+    parser.add_argument(
+        "--eval-batch-size",
+        type=int,
+        default=1,
+        help="environments lerobot-eval runs side by side, planned for in one call (default 1: the planning "
+        "time is that of one robot's step)",
+    )
     args = parser.parse_args(argv)
     suite = next(suite for suite, tasks in TASKS.items() if args.task in tasks)
     configs = REPO / "configs" / ("cpu" if args.profile == "cpu" else "") / args.task
@@ -263,7 +271,7 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
     default_out = REPO / "outputs" / ("quickstart" if args.profile == "cpu" else args.task)
     out = (args.output or default_out).resolve()
     rows = list(ROWS) if "all" in args.rows else list(dict.fromkeys(args.rows))
-    return Job(args.task, suite, configs, sizes, out), rows
+    return Job(args.task, suite, configs, sizes, out, args.eval_batch_size), rows
 
 
 def main(argv: list[str] | None = None) -> None:

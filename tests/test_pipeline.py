@@ -39,7 +39,8 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     assert "slot-mpc (gradient)" in page and "policy prior alone" in page
     assert "| slot-mpc (gradient) | policy prior alone | button-press-v3 |" in page
     assert (tmp_path / "docs" / "slots_button-press-v3.png").is_file()
-    assert "## Slot decomposition" in page and "| button-press-v3 | unsupervised |" in page
+    assert "## Slot decomposition" in page
+    assert "| button-press-v3 | simulator object masks (savi_mask_loss_weight) |" in page  # the cpu profile's lever
     assert "configs/cpu/button-press-v3, whose settings differ from SlotMPCConfig's defaults in: " in page
     assert json.loads(first.stdout.strip().splitlines()[-1]).keys() >= {"fg_ari_tracked", "mbo_tracked"}
 
@@ -55,6 +56,7 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
 def test_settings_off_the_defaults_are_listed_for_the_page():
     cpu = settings_off_paper(parse_job(["--task", "button-press-v3"])[0])
     assert {"slot_dim=64", "encoder_downsample=2", "slot_burn_in=8", "goal_tracking_steps=8"} <= set(cpu)
+    assert {"savi_mask_loss_weight=1.0", "cost_metric=whitened", "gradient_optimizer=adam"} <= set(cpu)
     paper = settings_off_paper(parse_job(["--profile", "paper", "--task", "button-press-v3"])[0])
     assert not any(setting.startswith(("slot_dim=", "slot_burn_in=")) for setting in paper)
 
@@ -76,3 +78,14 @@ def test_every_task_has_cpu_configs_and_a_missing_config_folder_is_a_clear_error
     with pytest.raises(SystemExit):
         parse_job(["--task", "stack"])
     assert "the cpu profile has no configs for stack" in capsys.readouterr().err
+
+
+def test_evaluation_runs_environments_side_by_side_when_asked(monkeypatch, tmp_path):
+    commands = {}
+    monkeypatch.setattr(pipeline, "run", lambda name, command, done, logs: commands.setdefault(name, command))
+    for batch, episodes, expected in ((10, 50, 10), (10, 4, 4), (None, 50, 1)):
+        argv = ["--output", str(tmp_path), "--eval-episodes", str(episodes)]
+        job, _ = parse_job(argv + (["--eval-batch-size", str(batch)] if batch else []))
+        commands.clear()
+        pipeline.evaluate(job, "gradient", tmp_path / "checkpoint")
+        assert f"--eval.batch_size={expected}" in commands["evaluate gradient"]

@@ -28,7 +28,15 @@ policy:
   policy_head_dim: 32
   policy_mlp_dim: 512
   savi_frames: 4
-  savi_warmup_steps: 200
+  # SAVi learns from the simulator's object masks, a lever that reads the simulator in training only
+  # (select_action needs just the camera frame and the goal image). button-press-v3, tracked through the
+  # evaluation episodes (docs/decomposition): FG-ARI / mBO 0.72 / 0.41 at step 2400, against 0.00 / 0.11 for
+  # the unsupervised SAVi at step 400. Objects the matching leaves over join their best slot (best_slot):
+  # the hand is read from its slots at a third of the error of those without it (docs/cpu_mask_supervised).
+  savi_mask_loss_weight: 1.0
+  savi_mask_loss_unmatched: best_slot
+  savi_lr: 0.0004
+  savi_warmup_steps: 150
   mppi_horizon: 8  # the dynamics is trained on 8-step rollouts here
   # Slots in the state planning sees them (docs/cpu_mask_supervised, session 12; the paper's: 0 and 0):
   # dynamics and policy clips tracked through 8 earlier frames, and the goal image tracked 8 times from the
@@ -36,13 +44,18 @@ policy:
   # up to it, where the scene changes 0.0025-0.0067 over 8 steps.
   slot_burn_in: 8
   goal_tracking_steps: 8
-  # Gradient MPC keeps the paper's step (sgd, 0.001, 3 iterations): on the validation split every larger step
-  # tried (sgd 0.1, adam 0.2) turned 19/20 successes into 0-1/20 (docs/cpu_mask_supervised/results.md).
+  # Gradient MPC: Adam, step 0.2, on the cost whitened by how the slots move in cOCVP's training data (the
+  # paper's: plain steps of 0.001 on the Euclidean cost). Chosen on button-press-v3's validation split
+  # (docs/cpu_mask_supervised, session 14): 8/20 episodes, against 0/20 for Adam 0.2 on the Euclidean cost
+  # and 6/20 for the prior alone; the paper's step leaves the prior's action unchanged.
+  cost_metric: whitened
+  gradient_optimizer: adam
+  gradient_step_size: 0.2
   mppi_weighting: rescaled  # as in the MPPI rows of docs/results.md, run before "paper" became the default
-batch_size: 16
+batch_size: 8
 num_workers: 2
-steps: 3000
-save_freq: 1000
+steps: 2400
+save_freq: 800
 log_freq: 50
 output_dir: outputs/cpu/button-press-v3/savi
 job_name: cpu_button-press-v3_savi

@@ -28,7 +28,13 @@ policy:
   policy_head_dim: 32
   policy_mlp_dim: 512
   savi_frames: 4
-  savi_warmup_steps: 200
+  # SAVi learns from the simulator's object masks, a lever that reads the simulator in training only
+  # (select_action needs just the camera frame and the goal image). stack, tracked through the evaluation
+  # episodes (docs/decomposition): FG-ARI / mBO 0.42 / 0.30 at step 2000 of this schedule. Supervising the
+  # objects the matching leaves over (best_slot, the Meta-World profiles') gave no gain on stack.
+  savi_mask_loss_weight: 1.0
+  savi_lr: 0.0004
+  savi_warmup_steps: 150
   # The paper trains and plans stack over 15 steps (configs/stack/savi.yaml); this profile keeps 8, as on
   # its other tasks (dynamics_horizon and gradient_horizon at their defaults).
   mppi_horizon: 8  # the dynamics is trained on 8-step rollouts here
@@ -38,9 +44,16 @@ policy:
   # up to it, where the scene changes 0.0025-0.0067 over 8 steps.
   slot_burn_in: 8
   goal_tracking_steps: 8
-batch_size: 16
+  # Gradient MPC: Adam, step 0.2, on the cost whitened by how the slots move in cOCVP's training data (the
+  # paper's: plain steps of 0.001 on the Euclidean cost). Chosen on button-press-v3's validation split
+  # (docs/cpu_mask_supervised, session 14): 8/20 episodes, against 0/20 for Adam 0.2 on the Euclidean cost
+  # and 6/20 for the prior alone; the paper's step leaves the prior's action unchanged.
+  cost_metric: whitened
+  gradient_optimizer: adam
+  gradient_step_size: 0.2
+batch_size: 8
 num_workers: 2
-steps: 3000
+steps: 2000
 save_freq: 1000
 log_freq: 50
 output_dir: outputs/cpu/stack/savi
