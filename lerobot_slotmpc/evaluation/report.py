@@ -31,13 +31,17 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return max(0.0, centre - half_width), min(1.0, centre + half_width)
 
 
-def planning_ms_per_step(eval_dir: Path) -> float | None:
-    """Mean planning time per call in milliseconds, or None when the run recorded none."""
+def planning_ms_per_step(eval_dir: Path) -> tuple[float, int] | None:
+    """Mean planning time per call in milliseconds and the most environments one call planned for (batched
+    evaluation plans for all of them at once), or None when the run recorded none."""
     path = eval_dir / PLANNING_TIMES_FILE
-    if not path.is_file():
+    records = (
+        [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+    )
+    if not records:
         return None
-    seconds = [json.loads(line)["seconds"] for line in path.read_text().splitlines() if line.strip()]
-    return 1000 * sum(seconds) / len(seconds) if seconds else None
+    seconds = sum(record["seconds"] for record in records)
+    return 1000 * seconds / len(records), max(record.get("batch_size", 1) for record in records)
 
 
 def episode_successes(eval_dir: Path) -> dict[str, list[bool]]:
@@ -51,7 +55,7 @@ def episode_successes(eval_dir: Path) -> dict[str, list[bool]]:
 
 def rows(label: str, eval_dir: Path) -> list[dict]:
     """One row per task of one lerobot-eval run."""
-    planning_ms = planning_ms_per_step(eval_dir)
+    planning_ms, planning_batch = planning_ms_per_step(eval_dir) or (None, 1)
     out = []
     for task, successes in episode_successes(eval_dir).items():
         k, n = sum(successes), len(successes)
@@ -65,6 +69,7 @@ def rows(label: str, eval_dir: Path) -> list[dict]:
                 "rate": k / n,
                 "ci": (low, high),
                 "planning_ms": planning_ms,
+                "planning_batch": planning_batch,
             }
         )
     return out
@@ -79,6 +84,8 @@ def format_table(table: list[dict]) -> str:
     for row in table:
         low, high = row["ci"]
         planning = "n/a" if row["planning_ms"] is None else f"{row['planning_ms']:.1f}"
+        if row.get("planning_batch", 1) > 1:
+            planning += f" (calls for {row['planning_batch']} envs)"
         lines.append(
             f"| {row['method']} | {row['task']} | {row['successes']}/{row['n']} | {row['rate']:.2f} "
             f"| [{low:.2f}, {high:.2f}] | {planning} |"

@@ -275,7 +275,8 @@ def write_document(manifest_path: Path, out: Path, command: str) -> Path:
             "## Success rates",
             format_table(table),
             "Successes over each run's lerobot-eval episodes with Wilson 95% intervals; planning time is the "
-            "mean per step of the policy's planning log (n/a where the run kept none).",
+            "mean per step of the policy's planning log (per call for all environments of a batched evaluation; n/a "
+            "where the run kept none).",
             f"![Success rates with Wilson 95% intervals]({SUCCESS_PLOT})",
         ]
     if manifest["paired"]:

@@ -30,14 +30,14 @@ def test_wilson_interval_rejects_impossible_counts():
         wilson_interval(0, 0)
 
 
-def write_eval_dir(path, successes, planning_seconds=None):
+def write_eval_dir(path, successes, planning_seconds=None, batch_size=1):
     path.mkdir()
     info = {
         "per_task": [{"task_group": "button-press-v3", "task_id": 0, "metrics": {"successes": successes}}]
     }
     (path / "eval_info.json").write_text(json.dumps(info))
     if planning_seconds is not None:
-        lines = [json.dumps({"seconds": s, "batch_size": 1}) for s in planning_seconds]
+        lines = [json.dumps({"seconds": s, "batch_size": batch_size}) for s in planning_seconds]
         (path / "planning_times.jsonl").write_text("\n".join(lines) + "\n")
     return path
 
@@ -48,6 +48,13 @@ def test_rows_count_successes_and_read_planning_times(tmp_path):
     assert (row["task"], row["successes"], row["n"], row["rate"]) == ("button-press-v3", 32, 50, 0.64)
     assert row["planning_ms"] == pytest.approx(300.0)
     assert "| slot-mpc | button-press-v3 | 32/50 | 0.64 | [0.50, 0.76] | 300.0 |" in format_table([row])
+
+
+def test_batched_planning_calls_are_labelled_with_their_batch(tmp_path):
+    run = write_eval_dir(tmp_path / "batched", [True, False], planning_seconds=[0.5, 0.7], batch_size=10)
+    (row,) = rows("slot-mpc", run)
+    assert (row["planning_ms"], row["planning_batch"]) == (pytest.approx(600.0), 10)
+    assert "| 600.0 (calls for 10 envs) |" in format_table([row])
 
 
 def test_cli_labels_runs_by_directory_and_says_when_planning_time_was_not_recorded(tmp_path, capsys):
