@@ -33,7 +33,11 @@ PLANNERS = {"gradient": "gradient_ms", "mppi": "mppi_ms", "none": "policy_only_m
 
 def planning_policy(planner: str, dtype: str, device: str, settings: dict) -> SlotMPCPolicy:
     torch.manual_seed(0)
-    return make_policy("savi", device, planner=planner, planning_dtype=dtype, **settings).eval()
+    policy = make_policy("savi", device, planner=planner, planning_dtype=dtype, **settings).eval()
+    # Slot-change statistics as a trained cOCVP holds them, so that cost_metric=whitened can plan.
+    metric = policy.dynamics.change_metric
+    metric.observe(torch.randn(256, metric.second_moment.shape[0], device=device))
+    return policy
 
 
 def parse_benchmark_settings(pairs: list[str]) -> dict:
