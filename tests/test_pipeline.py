@@ -40,7 +40,8 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     assert "| slot-mpc (gradient) | policy prior alone | button-press-v3 |" in page
     assert (tmp_path / "docs" / "slots_button-press-v3.png").is_file()
     assert "## Slot decomposition" in page
-    assert "| button-press-v3 | simulator object masks (savi_mask_loss_weight) |" in page  # the cpu profile's lever
+    # the cpu profile's SAVi learns from simulator masks, and the page says so
+    assert "| button-press-v3 | simulator object masks (savi_mask_loss_weight) |" in page
     assert "configs/cpu/button-press-v3, whose settings differ from SlotMPCConfig's defaults in: " in page
     assert json.loads(first.stdout.strip().splitlines()[-1]).keys() >= {"fg_ari_tracked", "mbo_tracked"}
 
