@@ -98,7 +98,7 @@ class Job:
     configs: Path  # the profile's config folder for the task
     sizes: Sizes
     out: Path
-    eval_batch_size: int = 1  # environments per lerobot-eval batch, planned for in one call
+    eval_batch_size: int  # environments per lerobot-eval batch, planned for in one call
 
     @property
     def data(self) -> Path:

@@ -35,9 +35,9 @@ def planning_ms_per_step(eval_dir: Path) -> tuple[float, int] | None:
     """Mean planning time per call in milliseconds and the most environments one call planned for (batched
     evaluation plans for all of them at once), or None when the run recorded none."""
     path = eval_dir / PLANNING_TIMES_FILE
-    records = (
-        [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
-    )
+    if not path.is_file():
+        return None
+    records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     if not records:
         return None
     seconds = sum(record["seconds"] for record in records)
