@@ -4,14 +4,16 @@ Builds random-exploration, expert and evaluation datasets, trains the three stag
 evaluates with `lerobot-eval` using gradient MPC and the policy prior alone, prints the success table with
 Wilson intervals and the planning time per step, and writes a results page (docs/results.md layout).
 `--rows all` adds the paper's comparison rows on the same data and evaluation episodes: w/o policy, MPPI,
-the non-object-centric auto-encoder ablation and GC-BC.
+the non-object-centric auto-encoder ablation and GC-BC; `--row-episodes mppi=20` evaluates a slow row on the
+first 20 evaluation episodes only.
 
 - `--profile cpu` (default; configs/cpu/<task>/): sized for a 2-core CPU; on button-press-v3 (the default
   task) it is the README's main job, `make demo`.
 - `--profile paper` (configs/<task>/): the paper's dataset sizes and training lengths, for a GPU, e.g.
   `python -m lerobot_slotmpc.pipeline --profile paper --task stack --rows all`.
 
-Every step is a real command, printed before it runs; finished steps are skipped when the job is run again.
+Every step is a real command, printed before it runs; finished steps are skipped when the job is run again
+(the page too, unless its rows or commands changed).
 A GPU is used when one is present. Run from a checkout.
 """
 
@@ -32,6 +34,7 @@ import yaml
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .envs import TASKS
 from .evaluation import decomposition as decomposition_metric, report
+from .evaluation.results_doc import DECOMPOSITION_SCORES
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -99,6 +102,10 @@ class Job:
     sizes: Sizes
     out: Path
     eval_batch_size: int  # environments per lerobot-eval batch, planned for in one call
+    row_episodes: dict[str, int]  # rows evaluated on the first N evaluation episodes rather than all
+
+    def episodes_of(self, row: str) -> int:
+        return self.row_episodes.get(row, self.sizes.eval_episodes)
 
     @property
     def data(self) -> Path:
@@ -193,11 +200,12 @@ def evaluate(job: Job, row: str, checkpoint: Path) -> Step:
     out = job.out / "eval" / row
     command = [str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", *ROWS[row].eval_args]
     command += [f"--env.type=slotmpc_{job.suite}", f"--env.task={job.task}"]
-    command += [f"--env.dataset_root={job.data / 'eval'}", f"--eval.n_episodes={job.sizes.eval_episodes}"]
+    episodes = job.episodes_of(row)
+    command += [f"--env.dataset_root={job.data / 'eval'}", f"--eval.n_episodes={episodes}"]
     if job.sizes.episode_length is not None:
         command.append(f"--env.episode_length={job.sizes.episode_length}")
     command += [
-        f"--eval.batch_size={min(job.eval_batch_size, job.sizes.eval_episodes)}",
+        f"--eval.batch_size={min(job.eval_batch_size, episodes)}",
         f"--output_dir={out}",
         f"--policy.planning_log={out / 'planning_times.jsonl'}",
     ]
@@ -258,6 +266,13 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
         help="environments lerobot-eval runs side by side, planned for in one call (default 1: the planning "
         "time is that of one robot's step)",
     )
+    parser.add_argument(
+        "--row-episodes",
+        nargs="+",
+        default=[],
+        metavar="ROW=N",
+        help="evaluate these rows on the first N evaluation episodes only, e.g. mppi=20 (default: all)",
+    )
     args = parser.parse_args(argv)
     suite = next(suite for suite, tasks in TASKS.items() if args.task in tasks)
     configs = REPO / "configs" / ("cpu" if args.profile == "cpu" else "") / args.task
@@ -271,7 +286,16 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
     default_out = REPO / "outputs" / ("quickstart" if args.profile == "cpu" else args.task)
     out = (args.output or default_out).resolve()
     rows = list(ROWS) if "all" in args.rows else list(dict.fromkeys(args.rows))
-    return Job(args.task, suite, configs, sizes, out, args.eval_batch_size), rows
+    row_episodes = {}
+    for item in args.row_episodes:
+        row, _, count = item.partition("=")
+        if row not in ROWS or not count.isdigit() or not 1 <= int(count) <= sizes.eval_episodes:
+            parser.error(
+                f"--row-episodes {item}: give ROW=N with a row of {', '.join(ROWS)} and N from 1 to the "
+                f"{sizes.eval_episodes} evaluation episodes."
+            )
+        row_episodes[row] = int(count)
+    return Job(args.task, suite, configs, sizes, out, args.eval_batch_size, row_episodes), rows
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -305,8 +329,8 @@ def main(argv: list[str] | None = None) -> None:
             entry | {"lever": lever, "training": f"SAVi {savi_minutes:.0f} min, {hardware()}"}
         )
     # Does planning change outcomes? Gradient MPC against its own prior, on the same episodes.
-    paired = [["gradient", "none"]] if {"gradient", "none"} <= set(selected) else []
-    manifest = job.out / "manifest.json"
+    pairs = {"gradient", "none"} <= set(selected) and job.episodes_of("gradient") == job.episodes_of("none")
+    paired = [["gradient", "none"]] if pairs else []
     content = {
         "rows": rows,
         "paired": [[ROWS[row].label for row in pair] for pair in paired],
@@ -317,18 +341,22 @@ def main(argv: list[str] | None = None) -> None:
             f"from SlotMPCConfig's defaults in: {', '.join(settings_off_paper(job)) or 'none'}."
         ],
     }
-    manifest.write_text(json.dumps(content, indent=2))
+    manifest, docs = job.out / "manifest.json", job.out / "docs"
+    page = docs / "results.md"
+    text = json.dumps(content, indent=2)
+    if not manifest.is_file() or manifest.read_text() != text:  # new rows or commands: draw the page anew
+        manifest.write_text(text)
+        page.unlink(missing_ok=True)
     results_doc = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.results_doc", str(manifest)]
-    run("results page", [*results_doc, "--out", str(job.out / "docs")], None, job.logs)  # rows may change
-    page = job.out / "docs" / "results.md"
+    run("results page", [*results_doc, "--out", str(docs)], page, job.logs)
     print(f"\nSlot-MPC on {job.task}, {time.perf_counter() - start:.0f} s in all; page: {page}\n")
     runs = [f"{row}={job.out / 'eval' / row}" for row in selected]
     report.main(runs + [arg for pair in paired for arg in ("--paired", *pair)])
-    for entry in decomposition:
-        print(f"\nSlot decomposition of {entry['checkpoint']} on the evaluation episodes:", flush=True)
-        decomposition_metric.main(
-            [f"--policy-path={entry['checkpoint']}", f"--dataset-root={entry['dataset_root']}"]
-        )
+    if decomposition:  # measured for the page; its last line is the machine-readable summary
+        scores = json.loads((docs / DECOMPOSITION_SCORES).read_text())[job.task]
+        print(f"\nSlot decomposition of {decomposition[0]['checkpoint']} on the evaluation episodes:")
+        print(decomposition_metric.format_result(scores))
+        print(json.dumps({key: value for key, value in scores.items() if key != "drift"}))
 
 
 if __name__ == "__main__":

@@ -53,6 +53,12 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     labels = [row["label"] for row in json.loads((tmp_path / "manifest.json").read_text())["rows"]]
     assert labels == ["slot-mpc (gradient)", "policy prior alone", "GC-BC"]
 
+    # Nothing new: the page stays as drawn, and the summary is read back from it.
+    last = subprocess.run([*command, "--rows", "gradient", "none", "gcbc"], capture_output=True, text=True)
+    assert last.returncode == 0, last.stdout[-3000:] + last.stderr[-3000:]
+    assert "[run ]" not in last.stdout and "[skip] results page" in last.stdout
+    assert last.stdout.strip().splitlines()[-1] == first.stdout.strip().splitlines()[-1]
+
 
 def test_settings_off_the_defaults_are_listed_for_the_page():
     cpu = settings_off_paper(parse_job(["--task", "button-press-v3"])[0])
@@ -90,3 +96,18 @@ def test_evaluation_runs_environments_side_by_side_when_asked(monkeypatch, tmp_p
         commands.clear()
         pipeline.evaluate(job, "gradient", tmp_path / "checkpoint")
         assert f"--eval.batch_size={expected}" in commands["evaluate gradient"]
+
+
+def test_a_row_can_be_evaluated_on_the_first_episodes_only(monkeypatch, capsys, tmp_path):
+    commands = {}
+    monkeypatch.setattr(pipeline, "run", lambda name, command, done, logs: commands.setdefault(name, command))
+    argv = ["--output", str(tmp_path), "--eval-episodes", "50", "--eval-batch-size", "10"]
+    job, _ = parse_job([*argv, "--row-episodes", "mppi=4"])
+    for row in ("mppi", "gradient"):
+        pipeline.evaluate(job, row, tmp_path / "checkpoint")
+    assert {"--eval.n_episodes=4", "--eval.batch_size=4"} <= set(commands["evaluate mppi"])
+    assert {"--eval.n_episodes=50", "--eval.batch_size=10"} <= set(commands["evaluate gradient"])
+    for wrong in ("mppi=51", "mppi", "planner=4"):
+        with pytest.raises(SystemExit):
+            parse_job([*argv, "--row-episodes", wrong])
+        assert f"--row-episodes {wrong}: give ROW=N" in capsys.readouterr().err

@@ -30,7 +30,8 @@ The manifest is a JSON object; relative paths in it are resolved against the man
 - ``notes`` (optional): markdown paragraphs shown under the success table, e.g. what limited the runs.
 
 At least one row, figure or decomposition entry is required. Writes OUT/results.md, OUT/success.png (the table as a bar plot,
-when there are rows) and each figure's PNGs. The markdown holds no timestamps and only the paths written
+when there are rows), OUT/decomposition.json (each decomposition entry's scores by label, when there are
+entries) and each figure's PNGs. The markdown holds no timestamps and only the paths written
 in the manifest, so the same inputs give the same file.
 """
 
@@ -58,6 +59,7 @@ FIGURE_KEYS = ("label", "checkpoint", "dataset_root")
 FIGURE_DEFAULTS = {"episode": 0, "frames": 6, "horizon": 6}
 DECOMPOSITION_KEYS = ("label", "lever", "checkpoint", "dataset_root", "training")
 SUCCESS_PLOT = "success.png"
+DECOMPOSITION_SCORES = "decomposition.json"
 
 
 def file_stem(label: str) -> str:
@@ -217,11 +219,17 @@ def pair_or_none(scores: dict, first: str, second: str) -> str:
     return f"{score(scores[first])} / {score(scores[second])}" if first in scores else "n/a"
 
 
-def decomposition_row(entry: dict, base: Path) -> str:
-    """One table row: FG-ARI and mBO afresh and tracked, and the tracked slots' drift over the episodes."""
+def measure_decomposition(entry: dict, base: Path) -> dict:
+    """The entry's FG-ARI and mBO scores (`evaluation.decomposition`) and tracking drift
+    (`evaluation.tracking`, under ``drift``)."""
     policy = SlotMPCPolicy.from_trained(base / entry["checkpoint"], ("savi",), "Measuring slot decomposition")
     episodes = EncodedEpisodes.of_policy(policy, base / entry["dataset_root"], entry.get("episodes"))
-    scores, drift = decomposition_metrics(episodes), tracking_drift(episodes)
+    return decomposition_metrics(episodes) | {"drift": tracking_drift(episodes)}
+
+
+def decomposition_row(entry: dict, scores: dict) -> str:
+    """One table row: FG-ARI and mBO afresh and tracked, and the tracked slots' drift over the episodes."""
+    drift = scores["drift"]
     cells = [
         entry["label"],
         entry["lever"],
@@ -236,7 +244,8 @@ def decomposition_row(entry: dict, base: Path) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
-def decomposition_section(entries: list[dict], base: Path) -> list[str]:
+def decomposition_section(entries: list[dict], measured: dict[str, dict]) -> list[str]:
+    """The decomposition table, `measured` holding each entry's scores by label."""
     header = (
         "| checkpoint | lever | training | FG-ARI | mBO | FG-ARI tracked | mBO tracked | "
         "FG-ARI / mBO, first frame's masks | FG-ARI / mBO, Slot Attention tracked | "
@@ -246,7 +255,7 @@ def decomposition_section(entries: list[dict], base: Path) -> list[str]:
     table = [header, "| --- " * (header.count("|") - 1) + "|"]
     return [
         "## Slot decomposition",
-        "\n".join(table + [decomposition_row(entry, base) for entry in entries]),
+        "\n".join(table + [decomposition_row(entry, measured[entry["label"]]) for entry in entries]),
         "FG-ARI and mBO of the hard slot masks against the simulator's object masks "
         "(`python -m lerobot_slotmpc.evaluation.decomposition`; background is the static scenery, the table "
         "counts as an object), for every frame encoded afresh and for slots tracked through whole episodes "
@@ -294,7 +303,9 @@ def write_document(manifest_path: Path, out: Path, command: str) -> Path:
     if manifest["rows"]:
         sections += ["## How each run was produced", *(run_section(run) for run in manifest["rows"])]
     if manifest["decomposition"]:
-        sections += decomposition_section(manifest["decomposition"], base)
+        measured = {entry["label"]: measure_decomposition(entry, base) for entry in manifest["decomposition"]}
+        sections += decomposition_section(manifest["decomposition"], measured)
+        (out / DECOMPOSITION_SCORES).write_text(json.dumps(measured, indent=2) + "\n")
     if manifest["figures"]:
         sections.append("## Slot decompositions and predicted rollouts")
         sections += [figure_section(entry, base, out) for entry in manifest["figures"]]
