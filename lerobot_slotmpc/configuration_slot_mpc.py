@@ -119,6 +119,13 @@ class SlotMPCConfig(GoalImageConfig):
 
     # --- Planning in `select_action`.
     planner: str = "gradient"
+    # How select_action tracks the current slots: 0, from the episode's first frame on (the paper's); k > 0,
+    # at every step afresh over the last k frames (the first frame repeated before the episode's start), so
+    # that they are the slots cOCVP and the prior train on (k = slot_burn_in + 1: a clip's seed slots). On the
+    # cpu profile's button-press model, k = 9 cut the prior's action error on validation demonstrations from
+    # 1.52 to 0.22 (mean squared) and left success on 20 validation episodes as it was (prior 7/20 against
+    # 6/20, gradient MPC 6/20 against 7/20), so the profiles keep 0.
+    slot_tracking_window: int = 0
     # How select_action parses the goal image: 0, on its own once per episode (the paper's); k > 0, fed k
     # times to SAVi's tracker from the current slots at every step, so that goal slots and predicted slots
     # share the tracking state (the planning horizon is the natural k).
@@ -198,7 +205,8 @@ class SlotMPCConfig(GoalImageConfig):
                 )
 
     def _check_counts(self) -> None:
-        for name in ("gradient_iterations", "slot_burn_in", "goal_tracking_steps", "decoder_conv_layers"):
+        counts = ("gradient_iterations", "slot_burn_in", "slot_tracking_window", "goal_tracking_steps")
+        for name in (*counts, "decoder_conv_layers"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be at least 0, got {getattr(self, name)}.")
         for name in ("mppi_iterations", "gradient_horizon", "mppi_horizon"):

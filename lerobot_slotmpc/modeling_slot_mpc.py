@@ -89,10 +89,16 @@ def transformer_sizes(config: SlotMPCConfig, prefix: str) -> dict[str, int]:
     return {arg: getattr(config, f"{prefix}_{field}") for arg, field in TRANSFORMER_FIELDS.items()}
 
 
-def track_episode(scene: SceneModel, frames: Tensor, burn_in: int) -> Tensor:
-    """Slots (B, T, N, D) of episodes' frames (B, T, 3, S, S) tracked as `select_action` tracks them: the
-    first frame parsed 1 + `burn_in` times (the config's slot_burn_in), then each frame from the previous
-    slots."""
+def track_episode(scene: SceneModel, frames: Tensor, config: SlotMPCConfig) -> Tensor:
+    """Slots (B, T, N, D) of episodes' frames (B, T, 3, S, S) tracked as `select_action` tracks them: with
+    config.slot_tracking_window 0, the first frame parsed 1 + config.slot_burn_in times, then each frame from
+    the previous slots; with a window of k, each step tracked over its last k frames."""
+    window, burn_in = config.slot_tracking_window, config.slot_burn_in
+    if window:
+        steps = torch.arange(frames.shape[1], device=frames.device)
+        last_frames = (steps[:, None] + torch.arange(1 - window, 1, device=frames.device)).clamp(min=0)
+        per_step = [scene.encode_video(frames[:, index])[:, -1] for index in last_frames]
+        return torch.stack(per_step, dim=1)
     first = scene.track_still(frames[:, 0], 1 + burn_in)
     if frames.shape[1] == 1:
         return first[:, None]
@@ -284,8 +290,9 @@ class SlotMPCPolicy(PreTrainedPolicy):
 
     # --- Acting ---------------------------------------------------------------------------------------------
     def reset(self) -> None:
-        """Start a new episode: forget the tracked slots, the goal and the planner's warm start."""
+        """Start a new episode: forget the tracked slots and frames, the goal and the planner's warm start."""
         self._slots: Tensor | None = None
+        self._last_frames: Tensor | None = None  # (B, slot_tracking_window, 3, S, S), when it is set
         self._goal: Tensor | None = None
         self._goal_slots: Tensor | None = None
         self.last_predicted_latents: Tensor | None = None
@@ -301,10 +308,7 @@ class SlotMPCPolicy(PreTrainedPolicy):
             )
             self._require_finite_weights()
         frame, goal = observed_images(self.goal_picture(batch), self.config)
-        if self._slots is None:
-            self._slots = track_episode(self.scene, frame[:, None], self.config.slot_burn_in)[:, 0]
-        else:
-            self._slots = self.scene.encode_frame(frame, self._slots)
+        self._slots = self._track(frame)
         if self.config.goal_tracking_steps or self._goal is None or not torch.equal(goal, self._goal):
             steps = self.config.goal_tracking_steps
             self._goal, self._goal_slots = goal.clone(), parse_goal(self.scene, goal, self._slots, steps)
@@ -312,6 +316,19 @@ class SlotMPCPolicy(PreTrainedPolicy):
         if self.config.save_predicted_video:
             self.last_predicted_latents = self.planner.imagine(self._slots, actions)
         return actions
+
+    def _track(self, frame: Tensor) -> Tensor:
+        """The slots (B, N, D) of the current frame (B, 3, S, S), tracked as config.slot_tracking_window says."""
+        window = self.config.slot_tracking_window
+        if window:
+            previous = (
+                frame[:, None].expand(-1, window, -1, -1, -1) if self._slots is None else self._last_frames
+            )
+            self._last_frames = torch.cat([previous[:, 1:], frame[:, None]], dim=1)
+            return self.scene.encode_video(self._last_frames)[:, -1]
+        if self._slots is None:
+            return track_episode(self.scene, frame[:, None], self.config)[:, 0]
+        return self.scene.encode_frame(frame, self._slots)
 
     def _require_finite_weights(self) -> None:
         """A clear error for NaN or inf weights (a diverged training run), which planning would spread."""

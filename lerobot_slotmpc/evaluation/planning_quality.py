@@ -168,7 +168,7 @@ def held_out_problems(
     for episode in range(episodes):
         frames = reader.frames(episode).to(device)
         steps = problem_steps(len(frames), steps_per_episode)
-        tracked = track_episode(policy.scene, frames[None, : steps[-1] + 1], policy.config.slot_burn_in)[0]
+        tracked = track_episode(policy.scene, frames[None, : steps[-1] + 1], policy.config)[0]
         slots.append(tracked[steps])
         goals.append(frames[-1:].expand(len(steps), -1, -1, -1))
         recorded = reader.actions(episode).to(device)

@@ -92,7 +92,7 @@ def load_lpips(device: str):
 def predict_clip(policy: SlotMPCPolicy, frames: Tensor, actions: Tensor) -> Tensor:
     """Frames (B, H, 3, S, S) predicted from the first of `frames` (B, H + 1, ...), parsed as an episode's
     first frame, under `actions` (B, H, A)."""
-    first = track_episode(policy.scene, frames[:, :1], policy.config.slot_burn_in)[:, 0]
+    first = track_episode(policy.scene, frames[:, :1], policy.config)[:, 0]
     slots = policy.dynamics.rollout(first, actions)
     return policy.scene.decode(slots).image.clamp(0, 1)
 
@@ -181,7 +181,7 @@ def evaluate(
         windows = [slice(starts[i][1], starts[i][1] + horizon + 1) for i in rows]
         clips = torch.stack([frames[window] for window in windows])
         if seeds == "episode":
-            episode_slots = track_episode(policy.scene, frames[None], policy.config.slot_burn_in)[0]
+            episode_slots = track_episode(policy.scene, frames[None], policy.config)[0]
             tracked = torch.stack([episode_slots[window] for window in windows])
         else:
             tracked = policy.scene.encode_video(clips)

@@ -73,8 +73,8 @@ def test_a_dynamics_model_exact_under_the_recorded_actions_scores_as_savi_with_a
     def encode_video(frames, prev_slots=None):  # clip seeds
         return keep(type(policy.scene).encode_video(policy.scene, frames, prev_slots))
 
-    def track_episode(scene, frames, burn_in):  # episode seeds
-        return keep(modeling_slot_mpc.track_episode(scene, frames, burn_in))
+    def track_episode(scene, frames, config):  # episode seeds
+        return keep(modeling_slot_mpc.track_episode(scene, frames, config))
 
     def rollout(seed_slots, actions):  # each episode's first rollout is under the recorded actions
         tracked["rollouts"] += 1

@@ -1,6 +1,8 @@
 """Slots in the tracking state select_action has them: training clips burnt in, goals tracked from the
 current slots."""
 
+from dataclasses import replace
+
 import pytest
 import torch
 
@@ -51,11 +53,33 @@ def test_an_episode_starts_from_its_first_frame_parsed_one_plus_burn_in_times():
     still = observation["observation.image"][:, None].expand(-1, 1 + BURN_IN, -1, -1, -1)
     torch.testing.assert_close(policy._slots, policy.scene.encode_video(still)[:, -1])
     frames = torch.rand(2, 4, 3, 64, 64)
-    tracked = track_episode(policy.scene, frames, BURN_IN)
+    tracked = track_episode(policy.scene, frames, policy.config)
     torch.testing.assert_close(
         tracked[:, 0], policy.scene.encode_video(frames[:, :1].expand_as(still))[:, -1]
     )
     torch.testing.assert_close(tracked[:, -1], policy.scene.encode_frame(frames[:, -1], tracked[:, -2]))
+
+
+def test_a_tracking_window_parses_each_step_from_its_last_frames_as_training_clips_are():
+    window = 1 + BURN_IN
+    policy = trained_policy(planner="none", slot_burn_in=BURN_IN, slot_tracking_window=window)
+    frames = torch.rand(2, 5, 3, 64, 64)
+    goal = random_observation()["observation.images.goal"]
+    seen = []
+    for t in range(frames.shape[1]):
+        policy.select_action({"observation.image": frames[:, t], "observation.images.goal": goal})
+        seen.append(policy._slots)
+    # the first step as without a window: its frame repeated 1 + burn-in times; later, the last frames only
+    from_the_start = replace(policy.config, slot_tracking_window=0)
+    torch.testing.assert_close(seen[0], track_episode(policy.scene, frames[:, :1], from_the_start)[:, 0])
+    torch.testing.assert_close(seen[1], policy.scene.encode_video(frames[:, [0, 0, 1]])[:, -1])
+    torch.testing.assert_close(seen[4], policy.scene.encode_video(frames[:, 2:5])[:, -1])
+    torch.testing.assert_close(torch.stack(seen, 1), track_episode(policy.scene, frames, policy.config))
+    tracked_on = track_episode(policy.scene, frames, from_the_start)[:, 4]
+    assert (seen[4] - tracked_on).abs().max() > 1e-4  # not the slots tracked from the episode's start
+    policy.reset()
+    policy.select_action({"observation.image": frames[:, 3], "observation.images.goal": goal})
+    torch.testing.assert_close(policy._slots, policy.scene.track_still(frames[:, 3], window))  # a new episode
 
 
 def test_goal_tracked_from_the_current_slots_every_step():
