@@ -124,7 +124,8 @@ class SlotMPCConfig(GoalImageConfig):
     # that they are the slots cOCVP and the prior train on (k = slot_burn_in + 1: a clip's seed slots). On the
     # cpu profile's button-press model, k = 9 cut the prior's action error on validation demonstrations from
     # 1.52 to 0.22 (mean squared) and left success on 20 validation episodes as it was (prior 7/20 against
-    # 6/20, gradient MPC 6/20 against 7/20), so the profiles keep 0.
+    # 6/20, gradient MPC 6/20 against 7/20), so the profiles keep 0. It costs k frame encodings a step (paper
+    # sizes, one thread, 2-core AMD EPYC: gradient MPC 369 -> 535 ms, the prior alone 26 -> 194 ms).
     slot_tracking_window: int = 0
     # How select_action parses the goal image: 0, on its own once per episode (the paper's); k > 0, fed k
     # times to SAVi's tracker from the current slots at every step, so that goal slots and predicted slots
