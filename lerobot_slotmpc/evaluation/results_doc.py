@@ -93,6 +93,11 @@ def load_manifest(path: Path) -> dict:
     stems = [file_stem(entry["label"]) for entry in figures]
     if len(set(stems)) != len(stems):
         raise ValueError(f"{path}: figure labels must give distinct file names, got {stems}")
+    names = [entry["label"] for entry in decomposition]
+    if len(set(names)) != len(names):
+        raise ValueError(
+            f"{path}: decomposition labels must be distinct (decomposition.json keys), got {names}"
+        )
     labels = [row["label"] for row in runs]
     paired = manifest.get("paired", [])
     for pair in paired:

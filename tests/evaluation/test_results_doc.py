@@ -96,6 +96,10 @@ def test_incomplete_manifests_are_refused(tmp_path):
     path.write_text(json.dumps({"decomposition": [{"label": "savi", "checkpoint": "ckpt"}]}))
     with pytest.raises(ValueError, match="entry 'savi' lacks lever, dataset_root, training"):
         load_manifest(path)
+    entry = {"label": "savi", "lever": "none", "checkpoint": "a", "dataset_root": "d", "training": "1 min"}
+    path.write_text(json.dumps({"decomposition": [entry, entry | {"checkpoint": "b"}]}))
+    with pytest.raises(ValueError, match=r"decomposition labels must be distinct .* got \['savi', 'savi'\]"):
+        load_manifest(path)
 
 
 def test_paired_rows_compare_two_runs_episode_by_episode(tmp_path):
