@@ -6,7 +6,7 @@
 The problems are held-out frames of recorded episodes (a validation or evaluation split): each episode's first
 frame and K-1 more steps spread evenly before its last frame, with the last frame as the goal, as in the
 `full` evaluation protocol. Slots are tracked through the episode up to the frame, as `select_action` tracks
-them, and the goal is parsed as `select_action` parses it (the setting's goal_tracking_steps). Each problem
+them (the setting's slot_tracking_window), and the goal is parsed as `select_action` parses it (the setting's goal_tracking_steps). Each problem
 is planned alone (batch 1, MPPI without a warm start).
 
 A setting is the checkpoint's planner config with `--set` applied, then one `--compare` entry; without
@@ -159,16 +159,22 @@ def problem_steps(length: int, count: int) -> list[int]:
 
 @torch.no_grad()
 def held_out_problems(
-    policy: SlotMPCPolicy, reader: EpisodeReader, episodes: int, steps_per_episode: int, plan_length: int
+    policy: SlotMPCPolicy,
+    config: SlotMPCConfig,
+    reader: EpisodeReader,
+    episodes: int,
+    steps_per_episode: int,
+    plan_length: int,
 ) -> tuple[Tensor, Tensor, Tensor, list[list[int]]]:
-    """Tracked slots (P, N, D), goal images (P, 3, S, S) and the recorded actions from each problem's step
-    on (P, plan_length, A; NaN past the episode's end) of the problems, and the steps taken per episode."""
+    """Slots (P, N, D) tracked as `config` says, goal images (P, 3, S, S) and the recorded actions from each
+    problem's step on (P, plan_length, A; NaN past the episode's end) of the problems, and the steps taken
+    per episode."""
     device = next(policy.parameters()).device
     slots, goals, actions, steps_taken = [], [], [], []
     for episode in range(episodes):
         frames = reader.frames(episode).to(device)
         steps = problem_steps(len(frames), steps_per_episode)
-        tracked = track_episode(policy.scene, frames[None, : steps[-1] + 1], policy.config)[0]
+        tracked = track_episode(policy.scene, frames[None, : steps[-1] + 1], config)[0]
         slots.append(tracked[steps])
         goals.append(frames[-1:].expand(len(steps), -1, -1, -1))
         recorded = reader.actions(episode).to(device)
@@ -195,14 +201,17 @@ def planning_quality(
     for setting, planner in zip(settings, planners, strict=True):
         needed = ("savi", "dynamics", "policy") if planner.uses_prior else ("savi", "dynamics")
         policy.require_trained(needed, f"Planning with {setting or 'the checkpoint settings'}")
-    results = []
+    results, problems = [], {}  # the problems by slot_tracking_window, which settings may change
     with torch.random.fork_rng():  # the same slot initialisations and MPPI draws on every run
-        torch.manual_seed(0)
         length = max(planner.horizon for planner in planners)
-        slots, goal_images, recorded, steps = held_out_problems(
-            policy, reader, count, steps_per_episode, length
-        )
         for setting, planner in zip(settings, planners, strict=True):
+            window = planner.config.slot_tracking_window
+            if window not in problems:
+                torch.manual_seed(0)
+                problems[window] = held_out_problems(
+                    policy, planner.config, reader, count, steps_per_episode, length
+                )
+            slots, goal_images, recorded, steps = problems[window]
             torch.manual_seed(0)
             goals = parse_goal(policy.scene, goal_images, slots, planner.config.goal_tracking_steps)
             measures = measure(planner, slots, goals, recorded)

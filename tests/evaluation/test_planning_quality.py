@@ -123,3 +123,15 @@ def test_each_setting_parses_the_goal_as_select_action_would(tmp_path, problems)
     settings = [{"gradient_iterations": 0}, {"gradient_iterations": 0, "goal_tracking_steps": 3}]
     cold, tracked = planning_quality(problems[0], root, settings, steps_per_episode=2)["settings"]
     assert tracked["initial_cost"] != pytest.approx(cold["initial_cost"])
+
+
+def test_each_setting_tracks_the_slots_as_select_action_would(tmp_path, problems):
+    root = write_synthetic_dataset(tmp_path / "data", episodes=2, length=6)
+    settings = [{"planner": "none"}, {"planner": "none", "slot_tracking_window": 2}, {"planner": "none"}]
+    from_start, windowed, again = planning_quality(problems[0], root, settings, steps_per_episode=3)[
+        "settings"
+    ]
+    distance = "recorded_distance_initial_mean"  # the prior's action against the recorded one
+    assert windowed[distance] != pytest.approx(from_start[distance])
+    assert windowed["initial_cost"] != pytest.approx(from_start["initial_cost"])
+    assert (again[distance], again["initial_cost"]) == (from_start[distance], from_start["initial_cost"])
