@@ -321,9 +321,8 @@ class SlotMPCPolicy(PreTrainedPolicy):
         """The slots (B, N, D) of the current frame (B, 3, S, S), tracked as config.slot_tracking_window says."""
         window = self.config.slot_tracking_window
         if window:
-            previous = (
-                frame[:, None].expand(-1, window, -1, -1, -1) if self._slots is None else self._last_frames
-            )
+            first = self._last_frames is None
+            previous = frame[:, None].expand(-1, window, -1, -1, -1) if first else self._last_frames
             self._last_frames = torch.cat([previous[:, 1:], frame[:, None]], dim=1)
             return self.scene.encode_video(self._last_frames)[:, -1]
         if self._slots is None:

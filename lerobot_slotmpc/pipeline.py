@@ -352,9 +352,9 @@ def main(argv: list[str] | None = None) -> None:
     print(f"\nSlot-MPC on {job.task}, {time.perf_counter() - start:.0f} s in all; page: {page}\n")
     runs = [f"{row}={job.out / 'eval' / row}" for row in selected]
     report.main(runs + [arg for pair in paired for arg in ("--paired", *pair)])
-    if decomposition:  # measured for the page; its last line is the machine-readable summary
-        scores = json.loads((docs / DECOMPOSITION_SCORES).read_text())[job.task]
-        print(f"\nSlot decomposition of {decomposition[0]['checkpoint']} on the evaluation episodes:")
+    for entry in decomposition:  # measured for the page; the last line is the machine-readable summary
+        scores = json.loads((docs / DECOMPOSITION_SCORES).read_text())[entry["label"]]
+        print(f"\nSlot decomposition of {entry['checkpoint']} on the evaluation episodes:")
         print(decomposition_metric.format_result(scores))
         print(json.dumps({key: value for key, value in scores.items() if key != "drift"}))
 

@@ -6,8 +6,8 @@
 The problems are held-out frames of recorded episodes (a validation or evaluation split): each episode's first
 frame and K-1 more steps spread evenly before its last frame, with the last frame as the goal, as in the
 `full` evaluation protocol. Slots are tracked through the episode up to the frame, as `select_action` tracks
-them (the setting's slot_tracking_window), and the goal is parsed as `select_action` parses it (the setting's goal_tracking_steps). Each problem
-is planned alone (batch 1, MPPI without a warm start).
+them (the setting's slot_tracking_window), and the goal is parsed as `select_action` parses it (the
+setting's goal_tracking_steps). Each problem is planned alone (batch 1, MPPI without a warm start).
 
 A setting is the checkpoint's planner config with `--set` applied, then one `--compare` entry; without
 `--compare` it is the checkpoint's own. Per setting (any planner) it reports:

@@ -134,9 +134,8 @@ def test_decomposition_entries_give_a_table_of_scores_and_drift(tiny_checkpoint,
     attention_fg_ari, attention_mbo = map(float, cells[8].split(" / "))  # the tiny model is a SAVi
     assert -1 <= attention_fg_ari <= 1 and 0 <= attention_mbo <= 1
     assert int(cells[-1]) == EpisodeReader(metaworld_eval).length(0)
-    scores = json.loads((tmp_path / "docs" / "decomposition.json").read_text())[
-        "tiny savi"
-    ]  # the same, as data
+    # the same scores, as data
+    scores = json.loads((tmp_path / "docs" / "decomposition.json").read_text())["tiny savi"]
     assert [f"{scores[key]:.3f}" for key in ("fg_ari", "mbo", "fg_ari_tracked", "mbo_tracked")] == cells[3:7]
     assert scores["frames"] == int(cells[-1]) and len(scores["drift"]["slot_norm_tracked"]) > 1
 
