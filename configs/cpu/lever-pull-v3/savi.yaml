@@ -44,13 +44,12 @@ policy:
   # up to it, where the scene changes 0.0025-0.0067 over 8 steps.
   slot_burn_in: 8
   goal_tracking_steps: 8
-  # Gradient MPC: Adam, step 0.2, on the cost whitened by how the slots move in cOCVP's training data (the
-  # paper's: plain steps of 0.001 on the Euclidean cost). Chosen on button-press-v3's validation split
-  # (docs/cpu_mask_supervised, session 14): 8/20 episodes, against 0/20 for Adam 0.2 on the Euclidean cost
-  # and 6/20 for the prior alone; the paper's step leaves the prior's action unchanged.
-  cost_metric: whitened
-  gradient_optimizer: adam
-  gradient_step_size: 0.2
+  # Gradient MPC keeps the paper's step (0.001, plain gradient, Euclidean cost), chosen on lever-pull-v3's
+  # validation split (docs/cpu_profile/lever-pull-v3/validation, session 17): no step that moved the actions
+  # solved more of its 20 episodes than the prior alone (3/20): Adam on the whitened cost 3, 1, 0 at steps
+  # 0.02, 0.05, 0.2; normalised steps, and Adam 0.05 on the Euclidean cost, 0. The button-press profile's
+  # Adam 0.2 on the whitened cost solved 0/50 evaluation episodes against the prior's 6/50. At the paper's
+  # step the planner solves the prior's episodes (6/50, the same ones).
 batch_size: 8
 num_workers: 2
 steps: 2400
