@@ -13,7 +13,8 @@ first 20 evaluation episodes only.
   `python -m lerobot_slotmpc.pipeline --profile paper --task stack --rows all`.
 
 Every step is a real command, printed before it runs; finished steps are skipped when the job is run again
-(the page too, unless its rows or commands changed).
+(the page too, unless its rows or commands changed), and a training that was stopped resumes from its last
+checkpoint (one every `CHECKPOINT_EVERY` steps).
 A GPU is used when one is present. Run from a checkout.
 """
 
@@ -41,6 +42,9 @@ BIN = Path(sys.executable).parent
 # SAVi loss weights that train on simulator object masks.
 MASK_LOSS_WEIGHTS = ("savi_mask_loss_weight", "savi_attention_mask_loss_weight")
 TRAINING_DATA = {"savi": "random", "dynamics": "random", "policy": "expert", "gcbc": "expert"}
+# Training steps between the checkpoints of a stage, so that a job stopped mid-training (a session's end)
+# resumes from the last one instead of from step 0.
+CHECKPOINT_EVERY = 400
 
 
 @dataclass(frozen=True)
@@ -127,12 +131,22 @@ class Job:
 class Step:
     command: str
     seconds: float
+    resumed_from: int = 0  # the training step a resumed training started from; `seconds` is from there on
 
 
-def run(name: str, command: list[str], done: Path | None, log_dir: Path) -> Step:
+def run(
+    name: str,
+    command: list[str],
+    done: Path | None,
+    log_dir: Path,
+    *,
+    resume: list[str] | None = None,
+    resumed_from: int = 0,
+) -> Step:
     """Run one step of the job unless its output `done` exists (None: always run); output goes to a log file.
 
-    The command and its duration are kept beside the log, so a resumed job still reports them.
+    The command and its duration are kept beside the log, so a resumed job still reports them. With `resume`,
+    that command continues a stopped run of `command` from step `resumed_from`, and `command` is recorded.
     """
     record = log_dir / f"{name.replace(' ', '_')}.json"
     if done is not None and done.exists():
@@ -141,14 +155,15 @@ def run(name: str, command: list[str], done: Path | None, log_dir: Path) -> Step
             Step(**json.loads(record.read_text())) if record.exists() else Step(shlex.join(command), math.nan)
         )
     log = record.with_suffix(".log")
-    print(f"[run ] {name}: {shlex.join(command)}\n       log: {log}", flush=True)
+    executed = resume or command
+    print(f"[run ] {name}: {shlex.join(executed)}\n       log: {log}", flush=True)
     start = time.perf_counter()
     with open(log, "w") as out:
-        result = subprocess.run(command, stdout=out, stderr=subprocess.STDOUT, cwd=REPO)
+        result = subprocess.run(executed, stdout=out, stderr=subprocess.STDOUT, cwd=REPO)
     if result.returncode != 0:
         tail = "".join(log.read_text().splitlines(keepends=True)[-30:])
         sys.exit(f"[fail] {name} (exit {result.returncode}); last lines of {log}:\n{tail}")
-    step = Step(shlex.join(command), time.perf_counter() - start)
+    step = Step(shlex.join(command), time.perf_counter() - start, resumed_from)
     record.write_text(json.dumps(vars(step)))
     print(f"[done] {name} in {step.seconds:.0f} s", flush=True)
     return step
@@ -168,12 +183,28 @@ def checkpoint_of(train_dir: Path) -> Path:
     return train_dir / "checkpoints" / "last" / "pretrained_model"
 
 
+def training_progress(out: Path) -> tuple[int, int] | None:
+    """(steps done, steps to do) of the lerobot-train run in `out` at its last checkpoint; None: none yet."""
+    last = out / "checkpoints" / "last"
+    if not (last / "training_state" / "training_step.json").exists():
+        return None
+    done = json.loads((last / "training_state" / "training_step.json").read_text())["step"]
+    return done, json.loads((last / "pretrained_model" / "train_config.json").read_text())["steps"]
+
+
 def lerobot_train(job: Job, name: str, config: str, steps: int | None, out: Path, *extra: str) -> Step:
+    """Train one model into `out` (skipped once finished; a stopped run resumes from its last checkpoint)."""
     command = [str(BIN / "lerobot-train"), f"--config_path={job.configs / f'{config}.yaml'}"]
     command += [f"--dataset.root={job.data / TRAINING_DATA[config]}", f"--output_dir={out}"]
     if steps is not None:
-        command += [f"--steps={steps}", f"--save_freq={steps}", "--log_freq=50"]
-    return run(name, [*command, *extra], checkpoint_of(out), job.logs)
+        command += [f"--steps={steps}", f"--save_freq={min(steps, CHECKPOINT_EVERY)}", "--log_freq=50"]
+    command += extra
+    progress = training_progress(out)
+    if progress is None or progress[0] >= progress[1]:
+        return run(name, command, checkpoint_of(out), job.logs)
+    print(f"[resume] {name} from step {progress[0]} of {progress[1]}", flush=True)
+    resume = [str(BIN / "lerobot-train"), f"--config_path={checkpoint_of(out) / 'train_config.json'}"]
+    return run(name, command, None, job.logs, resume=[*resume, "--resume=true"], resumed_from=progress[0])
 
 
 def train_model(job: Job, model: str) -> tuple[Path, list[Step]]:
@@ -232,13 +263,15 @@ def manifest_row(
 ) -> dict:
     """A results-page row: the evaluation with the exact commands that built its data and trained its model."""
     minutes = sum(step.seconds for step in training) / 60
+    resumed = any(step.resumed_from for step in training)
     return {
         "label": ROWS[row].label,
         "eval_dir": str(eval_dir),
         "train_commands": [step.command for step in data_steps + training],
         "eval_commands": [evaluation.command],
         "hardware": hardware(),
-        "training_time": f"{minutes:.0f} min",
+        "training_time": f"{minutes:.0f} min"
+        + (" (resumed: the time before not counted)" if resumed else ""),
     }
 
 

@@ -2,14 +2,26 @@
 then comparison rows added to the same run."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+import torch
+from safetensors.torch import load_file
 
 from lerobot_slotmpc import pipeline
-from lerobot_slotmpc.pipeline import REPO, ROWS, parse_job, settings_off_paper
+from lerobot_slotmpc.pipeline import (
+    REPO,
+    ROWS,
+    checkpoint_of,
+    parse_job,
+    settings_off_paper,
+    training_progress,
+)
+
+from .policy.helpers import write_synthetic_dataset
 
 TINY_JOB = {
     "--random-episodes": 2,
@@ -111,3 +123,37 @@ def test_a_row_can_be_evaluated_on_the_first_episodes_only(monkeypatch, capsys, 
         with pytest.raises(SystemExit):
             parse_job([*argv, "--row-episodes", wrong])
         assert f"--row-episodes {wrong}: give ROW=N" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_stopped_training_resumes_from_its_last_checkpoint(monkeypatch, capsys, tmp_path):
+    """Stopped between its checkpoints, a stage continues from the last one and ends as an unbroken run."""
+    monkeypatch.setattr(pipeline, "CHECKPOINT_EVERY", 1)
+    job, _ = parse_job(["--output", str(tmp_path)])
+    write_synthetic_dataset(job.data / "expert", episodes=2, length=10)
+    job.logs.mkdir()
+    small = ("--batch_size=2", "--num_workers=0")
+    for name in ("unbroken", "stopped"):
+        pipeline.lerobot_train(job, f"train {name}", "gcbc", 2, tmp_path / name, *small)
+    # As a run killed after its first checkpoint leaves it: no final checkpoint, no record of the step.
+    checkpoints = tmp_path / "stopped" / "checkpoints"
+    shutil.rmtree(checkpoints / "000002")
+    (checkpoints / "last").unlink()
+    (checkpoints / "last").symlink_to("000001")
+    (job.logs / "train_stopped.json").unlink()
+    assert training_progress(tmp_path / "stopped") == (1, 2)
+    capsys.readouterr()
+
+    step = pipeline.lerobot_train(job, "train stopped", "gcbc", 2, tmp_path / "stopped", *small)
+    assert "[resume] train stopped from step 1 of 2" in capsys.readouterr().out
+    assert training_progress(tmp_path / "stopped") == (2, 2)
+    assert step.resumed_from == 1 and "--steps=2" in step.command and "--resume" not in step.command
+    unbroken, resumed = (
+        load_file(checkpoint_of(tmp_path / n) / "model.safetensors") for n in ("unbroken", "stopped")
+    )
+    assert unbroken.keys() == resumed.keys()
+    for key, weights in unbroken.items():
+        torch.testing.assert_close(resumed[key], weights, msg=key)
+    # Finished now: a further run skips it.
+    pipeline.lerobot_train(job, "train stopped", "gcbc", 2, tmp_path / "stopped", *small)
+    assert "[skip] train stopped" in capsys.readouterr().out
