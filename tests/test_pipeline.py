@@ -148,6 +148,7 @@ def test_a_stopped_training_resumes_from_its_last_checkpoint(monkeypatch, capsys
     assert "[resume] train stopped from step 1 of 2" in capsys.readouterr().out
     assert training_progress(tmp_path / "stopped") == (2, 2)
     assert step.resumed_from == 1 and "--steps=2" in step.command and "--resume" not in step.command
+    assert "resumed" in pipeline.manifest_row("gcbc", [], [step], tmp_path, step)["training_time"]
     unbroken, resumed = (
         load_file(checkpoint_of(tmp_path / n) / "model.safetensors") for n in ("unbroken", "stopped")
     )
