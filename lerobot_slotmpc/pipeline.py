@@ -186,10 +186,11 @@ def checkpoint_of(train_dir: Path) -> Path:
 def training_progress(out: Path) -> tuple[int, int] | None:
     """(steps done, steps to do) of the lerobot-train run in `out` at its last checkpoint; None: none yet."""
     last = out / "checkpoints" / "last"
-    if not (last / "training_state" / "training_step.json").exists():
+    state = last / "training_state" / "training_step.json"
+    if not state.exists():
         return None
-    done = json.loads((last / "training_state" / "training_step.json").read_text())["step"]
-    return done, json.loads((last / "pretrained_model" / "train_config.json").read_text())["steps"]
+    config = last / "pretrained_model" / "train_config.json"
+    return json.loads(state.read_text())["step"], json.loads(config.read_text())["steps"]
 
 
 def lerobot_train(job: Job, name: str, config: str, steps: int | None, out: Path, *extra: str) -> Step:
