@@ -107,6 +107,11 @@ class SlotMPCConfig(GoalImageConfig):
     # ... and how their terms are averaged: "object" (each object alike, so a small object's pixels weigh
     # more) or "pixel" (a segmentation cross-entropy, every pixel alike).
     savi_mask_loss_average: str = "object"
+    # ... and what they supervise: None, each simulator object (the ids of the dataset's
+    # meta/slotmpc_masks.json) on its own; or, per id, the target it joins, e.g. [0, 0, 1, 1, 2, 3] for
+    # [background, table, robot arm, gripper, cube A, cube B]: scene, robot and each cube, as many targets as
+    # slots, so that the matching cannot leave the small task objects over.
+    savi_mask_groups: list[int] | None = None
     segmentation_key: str = "observation.segmentation"
 
     # --- Optimisation (Adam; the paper's per-stage settings).
@@ -192,6 +197,11 @@ class SlotMPCConfig(GoalImageConfig):
             for name in ("savi_mask_loss_weight", "savi_attention_mask_loss_weight"):
                 if getattr(self, name) < 0:
                     raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}.")
+            if self.savi_mask_groups is not None and min(self.savi_mask_groups, default=-1) < 0:
+                raise ValueError(
+                    f"savi_mask_groups gives each mask id the target it joins (ids 0, 1, ...), got "
+                    f"{self.savi_mask_groups}: list one non-negative target per id, e.g. [0, 0, 1, 1, 2, 3]."
+                )
             if self.cost_metric == "whitened" and not self.objective.startswith("slot_"):
                 raise ValueError(
                     f"cost_metric=whitened measures slots, but objective '{self.objective}' compares decoded "

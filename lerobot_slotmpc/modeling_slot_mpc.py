@@ -13,7 +13,7 @@ from .checkpoint_weights import load_checkpoint
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .goal_image import GoalPicture, observed_images, timed_first_action
 from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
-from .models.mask_supervision import matched_mask_nll
+from .models.mask_supervision import group_object_ids, matched_mask_nll
 from .planning import Planner, decode_predicted_latents
 
 # Appended to the model card LeRobot writes when a checkpoint is pushed to the Hub.
@@ -250,7 +250,8 @@ class SlotMPCPolicy(PreTrainedPolicy):
                 "but the batch has none. Build the training dataset with `python -m dataset_builders ... "
                 f"--masks`, or set --policy.{weight_name}=0."
             )
-        return batch[key]
+        groups = self.config.savi_mask_groups
+        return batch[key] if groups is None else group_object_ids(batch[key], groups)
 
     def _dynamics_loss(self, slots, actions, frames, valid) -> tuple[Tensor, dict[str, float]]:
         """Roll cOCVP out from the first frame's slots; compare predicted slots and their decoded frames."""

@@ -8,7 +8,8 @@ spread over an unmatched object (such as the background) at no cost. Averaged pe
 pixels weigh more than a large one's, so a slot may cover a small object generously; averaged per pixel
 (`average="pixel"`), the loss is a segmentation cross-entropy, every pixel alike. The masks can be
 the decoder's or Slot Attention's (on the coarser feature grid: the object ids are resized to the masks'
-grid, nearest pixel). Only training uses it: a trained model still needs nothing but camera frames.
+grid, nearest pixel). Objects can also be supervised together, as one target (`group_object_ids`), so that
+there are no more targets than slots and the matching leaves no object over. Only training uses it: a trained model still needs nothing but camera frames.
 """
 
 import numpy as np
@@ -20,6 +21,17 @@ from torch import Tensor
 UNMATCHED_OBJECTS = ("unsupervised", "best_slot")
 # How the supervised objects' terms are averaged: each object alike, or each pixel alike.
 MASK_LOSS_AVERAGES = ("object", "pixel")
+
+
+def group_object_ids(object_ids: Tensor, groups: list[int]) -> Tensor:
+    """Each pixel's object id replaced by the target its object joins (`groups[id]`)."""
+    largest = int(object_ids.max())
+    if largest >= len(groups):
+        raise ValueError(
+            f"savi_mask_groups names targets for mask ids 0-{len(groups) - 1}, but the masks hold id {largest}: "
+            "give one target per object of the dataset's meta/slotmpc_masks.json."
+        )
+    return torch.as_tensor(groups, device=object_ids.device)[object_ids.long()]
 
 
 def matched_mask_nll(

@@ -7,7 +7,7 @@ import torch
 
 from lerobot_slotmpc import SlotMPCPolicy
 from lerobot_slotmpc.config_errors import ConfigError
-from lerobot_slotmpc.models.mask_supervision import matched_mask_nll
+from lerobot_slotmpc.models.mask_supervision import group_object_ids, matched_mask_nll
 from tests.policy.helpers import tiny_config
 
 IDS = torch.tensor([[0, 0, 1, 1], [0, 0, 1, 1], [2, 2, 2, 2], [2, 2, 2, 2]])[None, None]  # (1, 1, 4, 4)
@@ -57,6 +57,24 @@ def test_best_slot_supervises_the_objects_left_over_and_a_slot_that_spreads_over
     torch.testing.assert_close(loss, torch.tensor(math.log(2) / 3), atol=0.01, rtol=0)
 
 
+def test_grouped_objects_are_one_target_so_none_is_left_over():
+    grouped = group_object_ids(IDS, [0, 0, 1])  # objects 0 and 1 one target, object 2 the other
+    assert grouped.tolist() == [[[[0, 0, 0, 0], [0, 0, 0, 0], [1, 1, 1, 1], [1, 1, 1, 1]]]]
+    # Two slots that draw objects 0 and 1 and miss object 2: free while object 2 is left over, not grouped.
+    missing = masks_of(IDS, [0, 1]).clamp(min=1e-3)
+    missing = missing / missing.sum(dim=2, keepdim=True)
+    assert matched_mask_nll(missing, IDS, VALID) < 0.01
+    assert matched_mask_nll(missing, grouped, VALID) > 1
+    assert matched_mask_nll(masks_of(grouped, [1, 0]), grouped, VALID) == 0
+
+
+def test_mask_groups_must_name_every_id_of_the_masks():
+    with pytest.raises(ValueError, match="ids 0-1, but the masks hold id 2.*slotmpc_masks.json"):
+        group_object_ids(IDS, [0, 1])
+    with pytest.raises(ConfigError, match="savi_mask_groups.*non-negative"):
+        tiny_config(savi_mask_groups=[0, -1])
+
+
 def test_pixel_averaging_weighs_every_pixel_alike():
     # Object 1 (4 pixels) split evenly between two slots, objects 0 (4 pixels) and 2 (8 pixels) perfect.
     confined = masks_of(IDS, [0, 2]).clamp(min=1e-3)
@@ -96,6 +114,9 @@ def test_savi_stage_adds_the_mask_loss_and_names_the_builder_flag_when_masks_are
     frames = torch.rand(2, 3, 3, 64, 64)
     loss, info = policy.forward({"observation.image": frames, "observation.segmentation": halves_ids()})
     torch.testing.assert_close(loss, torch.tensor(info["reconstruction_loss"] + 0.5 * info["mask_loss"]))
+    policy.config.savi_mask_groups = [0, 0]  # both halves one target, which one slot cannot cover alone
+    _, grouped = policy.forward({"observation.image": frames, "observation.segmentation": halves_ids()})
+    assert grouped["mask_loss"] != info["mask_loss"]
     with pytest.raises(KeyError, match="'observation.segmentation'.*--masks"):
         policy.forward({"observation.image": frames})
 
