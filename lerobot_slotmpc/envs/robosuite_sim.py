@@ -16,6 +16,11 @@ Objects of the masks: table = robosuite's ``table`` body; robot arm = the Panda 
 cube B (green); square_d1: nut (the square nut), square peg (``peg1``), round peg (``peg2``). The floor and
 walls (geoms of the world body) are background.
 
+Reward: robosuite's staged (shaped) reward, so that an episode that fails still shows how far it got. stack:
+reaching and grasping cube A up to 0.25, lifting it and aligning it over cube B up to 0.75, 1 once stacked;
+square_d1: reaching up to 0.1, grasping the nut 0.35, lifting up to 0.5, hovering over the peg up to 0.7, and
+1 more once the nut is on the peg. Success is the task's own check, never a reward threshold.
+
 Seeding: robosuite draws placements and the robot's initial joint noise from NumPy's global generator, so
 `reset` seeds it (``np.random.seed(seed)``) before resetting.
 """
@@ -69,6 +74,7 @@ class RobosuiteSimulator(Simulator):
             control_freq=self.fps,
             hard_reset=False,
             ignore_done=True,
+            reward_shaping=True,
         )
         self._env = env
         robot = env.robots[0]

@@ -6,7 +6,8 @@ Each EVAL_DIR is a lerobot-eval ``--output_dir``. Its ``eval_info.json`` gives o
 envs name their task group after the task); the method column is LABEL, or the directory name. Planning time is
 read from ``EVAL_DIR/planning_times.jsonl`` (one JSON object with ``seconds`` per planning call) when the
 policy wrote one, and shown as n/a otherwise: eval_info.json's timings include simulation and rendering, so
-they are not passed off as planning time. ``--paired A B`` adds, for two runs on the same evaluation
+they are not passed off as planning time. The mean over episodes of each episode's highest reward shows how
+far runs that fail got (robosuite's staged reward, Meta-World's dense one). ``--paired A B`` adds, for two runs on the same evaluation
 episodes, how many episodes only one of them solved in each direction and the exact McNemar p-value.
 """
 
@@ -44,21 +45,26 @@ def planning_ms_per_step(eval_dir: Path) -> tuple[float, int] | None:
     return 1000 * seconds / len(records), max(record.get("batch_size", 1) for record in records)
 
 
-def episode_successes(eval_dir: Path) -> dict[str, list[bool]]:
-    """Per task of one lerobot-eval run, the success of each episode in the order they ran."""
+def episode_metrics(eval_dir: Path) -> dict[str, dict[str, list]]:
+    """Per task of one lerobot-eval run, its per-episode metrics (successes, max_rewards, ...) in run order."""
     info_path = eval_dir / "eval_info.json"
     if not info_path.is_file():
         raise FileNotFoundError(f"{info_path} not found: pass lerobot-eval output directories")
-    tasks = json.loads(info_path.read_text())["per_task"]
-    return {task["task_group"]: [bool(s) for s in task["metrics"]["successes"]] for task in tasks}
+    return {task["task_group"]: task["metrics"] for task in json.loads(info_path.read_text())["per_task"]}
+
+
+def episode_successes(eval_dir: Path) -> dict[str, list[bool]]:
+    """Per task of one lerobot-eval run, the success of each episode in the order they ran."""
+    return {task: [bool(s) for s in m["successes"]] for task, m in episode_metrics(eval_dir).items()}
 
 
 def rows(label: str, eval_dir: Path) -> list[dict]:
     """One row per task of one lerobot-eval run."""
     planning_ms, planning_batch = planning_ms_per_step(eval_dir) or (None, 1)
     out = []
-    for task, successes in episode_successes(eval_dir).items():
-        k, n = sum(successes), len(successes)
+    for task, metrics in episode_metrics(eval_dir).items():
+        successes, max_rewards = metrics["successes"], metrics.get("max_rewards")
+        k, n = sum(map(bool, successes)), len(successes)
         low, high = wilson_interval(k, n)
         out.append(
             {
@@ -68,6 +74,7 @@ def rows(label: str, eval_dir: Path) -> list[dict]:
                 "n": n,
                 "rate": k / n,
                 "ci": (low, high),
+                "max_reward": sum(max_rewards) / len(max_rewards) if max_rewards else None,
                 "planning_ms": planning_ms,
                 "planning_batch": planning_batch,
             }
@@ -78,17 +85,18 @@ def rows(label: str, eval_dir: Path) -> list[dict]:
 def format_table(table: list[dict]) -> str:
     """A Markdown table of `rows` output."""
     lines = [
-        "| method | task | successes/n | rate | Wilson 95% CI | planning ms/step |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| method | task | successes/n | rate | Wilson 95% CI | mean max reward | planning ms/step |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for row in table:
         low, high = row["ci"]
+        reward = "n/a" if row["max_reward"] is None else f"{row['max_reward']:.2f}"
         planning = "n/a" if row["planning_ms"] is None else f"{row['planning_ms']:.1f}"
         if row.get("planning_batch", 1) > 1:
             planning += f" (calls for {row['planning_batch']} envs)"
         lines.append(
             f"| {row['method']} | {row['task']} | {row['successes']}/{row['n']} | {row['rate']:.2f} "
-            f"| [{low:.2f}, {high:.2f}] | {planning} |"
+            f"| [{low:.2f}, {high:.2f}] | {reward} | {planning} |"
         )
     return "\n".join(lines)
 

@@ -288,7 +288,9 @@ def write_document(manifest_path: Path, out: Path, command: str) -> Path:
         sections += [
             "## Success rates",
             format_table(table),
-            "Successes over each run's lerobot-eval episodes with Wilson 95% intervals; planning time is the "
+            "Successes over each run's lerobot-eval episodes with Wilson 95% intervals; mean max reward is the "
+            "mean over episodes of each episode's highest reward (Meta-World's dense reward; robosuite's staged "
+            "one, e.g. on stack 0.25 reached and grasped, 0.5-0.75 lifted, 1 stacked); planning time is the "
             "mean per step of the policy's planning log (per call for all environments of a batched evaluation; n/a "
             "where the run kept none).",
             f"![Success rates with Wilson 95% intervals]({SUCCESS_PLOT})",

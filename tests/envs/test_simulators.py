@@ -36,6 +36,13 @@ def test_interface(sim):
     assert isinstance(info, dict)
 
 
+def test_an_unsolved_step_is_rewarded_for_progress(sim):
+    # Meta-World's reward is dense, robosuite's staged: both already reward the hand's distance to the object.
+    sim.reset(0)
+    _, reward, success, _ = sim.step(np.zeros(sim.action_dim, np.float32))
+    assert not success and 0 < reward < 1
+
+
 def test_resets_are_deterministic_per_seed(sim):
     first, state = sim.reset(3), sim.system_state()
     sim.step(np.full(sim.action_dim, 0.5, np.float32))

@@ -30,11 +30,10 @@ def test_wilson_interval_rejects_impossible_counts():
         wilson_interval(0, 0)
 
 
-def write_eval_dir(path, successes, planning_seconds=None, batch_size=1):
+def write_eval_dir(path, successes, planning_seconds=None, batch_size=1, max_rewards=None):
     path.mkdir()
-    info = {
-        "per_task": [{"task_group": "button-press-v3", "task_id": 0, "metrics": {"successes": successes}}]
-    }
+    metrics = {"successes": successes} | ({} if max_rewards is None else {"max_rewards": max_rewards})
+    info = {"per_task": [{"task_group": "button-press-v3", "task_id": 0, "metrics": metrics}]}
     (path / "eval_info.json").write_text(json.dumps(info))
     if planning_seconds is not None:
         lines = [json.dumps({"seconds": s, "batch_size": batch_size}) for s in planning_seconds]
@@ -43,11 +42,15 @@ def write_eval_dir(path, successes, planning_seconds=None, batch_size=1):
 
 
 def test_rows_count_successes_and_read_planning_times(tmp_path):
-    run = write_eval_dir(tmp_path / "gradient", [True] * 32 + [False] * 18, planning_seconds=[0.2, 0.4])
+    rewards = [1.0] * 32 + [0.25] * 18
+    run = write_eval_dir(tmp_path / "gradient", [True] * 32 + [False] * 18, [0.2, 0.4], max_rewards=rewards)
     (row,) = rows("slot-mpc", run)
     assert (row["task"], row["successes"], row["n"], row["rate"]) == ("button-press-v3", 32, 50, 0.64)
     assert row["planning_ms"] == pytest.approx(300.0)
-    assert "| slot-mpc | button-press-v3 | 32/50 | 0.64 | [0.50, 0.76] | 300.0 |" in format_table([row])
+    assert row["max_reward"] == pytest.approx(0.73)
+    assert "| slot-mpc | button-press-v3 | 32/50 | 0.64 | [0.50, 0.76] | 0.73 | 300.0 |" in format_table(
+        [row]
+    )
 
 
 def test_batched_planning_calls_are_labelled_with_their_batch(tmp_path):
@@ -60,7 +63,9 @@ def test_batched_planning_calls_are_labelled_with_their_batch(tmp_path):
 def test_cli_labels_runs_by_directory_and_says_when_planning_time_was_not_recorded(tmp_path, capsys):
     run = write_eval_dir(tmp_path / "prior_only", [True, False])
     main([str(run)])
-    assert "| prior_only | button-press-v3 | 1/2 | 0.50 | [0.09, 0.91] | n/a |" in capsys.readouterr().out
+    assert (
+        "| prior_only | button-press-v3 | 1/2 | 0.50 | [0.09, 0.91] | n/a | n/a |" in capsys.readouterr().out
+    )
 
 
 def test_missing_eval_info_is_a_clear_error(tmp_path):
