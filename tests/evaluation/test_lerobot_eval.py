@@ -1,6 +1,7 @@
 """Real `lerobot-eval` runs of tiny checkpoints on the slotmpc_* env types, and the results table on them."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -52,7 +53,9 @@ def test_metaworld_eval_in_async_workers_writes_success_figures_videos_and_a_res
     assert info["overall"]["n_episodes"] == 2 and "pc_success" in info["overall"]
     assert (output / "videos" / "button-press-v3_0" / "eval_episode_0.mp4").is_file()
     report([str(output)])
-    assert "| prior | button-press-v3 | 0/2 | 0.00 | [0.00, 0.66] | n/a |" in capsys.readouterr().out
+    # Meta-World's dense reward: the failing episodes' mean highest reward is read back, above 0.
+    row = r"\| prior \| button-press-v3 \| 0/2 \| 0\.00 \| \[0\.00, 0\.66\] \| 0\.(?!00)\d\d \| n/a \|"
+    assert re.search(row, capsys.readouterr().out)
 
 
 def test_dino_wm_protocol_counts_state_distance_successes(metaworld_eval, tiny_checkpoint, tmp_path):

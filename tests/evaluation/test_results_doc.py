@@ -53,7 +53,7 @@ def generated(manifest):
 
 def test_document_holds_the_table_the_commands_and_relative_picture_links(manifest, generated):
     text = (generated / "results.md").read_text()
-    assert "| slot-mpc | button-press-v3 | 32/50 | 0.64 | [0.50, 0.76] | 300.0 |" in text
+    assert "| slot-mpc | button-press-v3 | 32/50 | 0.64 | [0.50, 0.76] | n/a | 300.0 |" in text
     assert "| prior only | button-press-v3 | 1/2 | 0.50 | [0.09, 0.91] | n/a |" in text
     assert f"python -m lerobot_slotmpc.evaluation.results_doc {manifest} --out {generated}" in text
     assert "```bash\nlerobot-train --steps=2\n```\n\nEvaluation:\n\n```bash\nlerobot-eval" in text
