@@ -151,8 +151,12 @@ def run(
     record = log_dir / f"{name.replace(' ', '_')}.json"
     if done is not None and done.exists():
         print(f"[skip] {name}: {done} exists", flush=True)
-        return (
-            Step(**json.loads(record.read_text())) if record.exists() else Step(shlex.join(command), math.nan)
+        if record.exists():
+            return Step(**json.loads(record.read_text()))
+        # Made outside this job (or before it kept records): never claim that this command made it.
+        return Step(
+            f"{shlex.join(command)}  # not run: {done} was already there, made by an unrecorded command",
+            math.nan,
         )
     log = record.with_suffix(".log")
     executed = resume or command

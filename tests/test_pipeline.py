@@ -2,6 +2,7 @@
 then comparison rows added to the same run."""
 
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -17,6 +18,7 @@ from lerobot_slotmpc.pipeline import (
     ROWS,
     checkpoint_of,
     parse_job,
+    run,
     settings_off_paper,
     training_progress,
 )
@@ -158,3 +160,13 @@ def test_a_stopped_training_resumes_from_its_last_checkpoint(monkeypatch, capsys
     # Finished now: a further run skips it.
     pipeline.lerobot_train(job, "train stopped", "gcbc", 2, tmp_path / "stopped", *small)
     assert "[skip] train stopped" in capsys.readouterr().out
+
+
+def test_an_output_made_outside_the_job_is_not_credited_to_its_command(tmp_path, capsys):
+    done = tmp_path / "data" / "info.json"
+    done.parent.mkdir()
+    done.write_text("{}")  # built by hand, before the job: no record of how
+    step = run("build data", ["python", "-m", "dataset_builders", "--workers", "2"], done, tmp_path)
+    assert step.command.startswith("python -m dataset_builders --workers 2  # not run: ")
+    assert "unrecorded command" in step.command and math.isnan(step.seconds)
+    assert f"[skip] build data: {done} exists" in capsys.readouterr().out
