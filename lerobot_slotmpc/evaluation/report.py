@@ -7,8 +7,9 @@ envs name their task group after the task); the method column is LABEL, or the d
 read from ``EVAL_DIR/planning_times.jsonl`` (one JSON object with ``seconds`` per planning call) when the
 policy wrote one, and shown as n/a otherwise: eval_info.json's timings include simulation and rendering, so
 they are not passed off as planning time. The mean over episodes of each episode's highest reward shows how
-far runs that fail got (robosuite's staged reward, Meta-World's dense one). ``--paired A B`` adds, for two runs on the same evaluation
-episodes, how many episodes only one of them solved in each direction and the exact McNemar p-value.
+far runs that fail got (robosuite's staged reward, Meta-World's dense one). ``--paired A B`` adds, for two
+runs on the same evaluation episodes, how many episodes only one of them solved in each direction and the
+exact McNemar p-value.
 """
 
 import argparse
@@ -46,7 +47,7 @@ def planning_ms_per_step(eval_dir: Path) -> tuple[float, int] | None:
 
 
 def episode_metrics(eval_dir: Path) -> dict[str, dict[str, list]]:
-    """Per task of one lerobot-eval run, its per-episode metrics (successes, max_rewards, ...) in run order."""
+    """Per task of a lerobot-eval run, its per-episode metrics (successes, max_rewards, ...) in run order."""
     info_path = eval_dir / "eval_info.json"
     if not info_path.is_file():
         raise FileNotFoundError(f"{info_path} not found: pass lerobot-eval output directories")

@@ -9,7 +9,8 @@ pixels weigh more than a large one's, so a slot may cover a small object generou
 (`average="pixel"`), the loss is a segmentation cross-entropy, every pixel alike. The masks can be
 the decoder's or Slot Attention's (on the coarser feature grid: the object ids are resized to the masks'
 grid, nearest pixel). Objects can also be supervised together, as one target (`group_object_ids`), so that
-there are no more targets than slots and the matching leaves no object over. Only training uses it: a trained model still needs nothing but camera frames.
+there are no more targets than slots and the matching leaves no object over. Only training uses it: a
+trained model still needs nothing but camera frames.
 """
 
 import numpy as np
@@ -28,8 +29,8 @@ def group_object_ids(object_ids: Tensor, groups: list[int]) -> Tensor:
     largest = int(object_ids.max())
     if largest >= len(groups):
         raise ValueError(
-            f"savi_mask_groups names targets for mask ids 0-{len(groups) - 1}, but the masks hold id {largest}: "
-            "give one target per object of the dataset's meta/slotmpc_masks.json."
+            f"savi_mask_groups names targets for mask ids 0-{len(groups) - 1}, but the masks hold id "
+            f"{largest}: give one target per object of the dataset's meta/slotmpc_masks.json."
         )
     return torch.as_tensor(groups, device=object_ids.device)[object_ids.long()]
 
