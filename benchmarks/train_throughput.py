@@ -35,15 +35,22 @@ def make_policy(
 
 
 def random_batch(policy, batch_size: int, device: str) -> dict[str, torch.Tensor]:
-    """Random 64x64 clips and actions in the shapes the policy's training step reads."""
+    """Random 64x64 clips, actions and (where SAVi learns from them) object masks in the shapes the policy's
+    training step reads."""
     config = policy.config
     frames = len(config.observation_delta_indices)
     steps = [len(config.action_delta_indices)] if config.action_delta_indices else []
     action_dim = config.output_features["action"].shape[0]
-    return {
+    batch = {
         config.image_key: torch.rand(batch_size, frames, 3, 64, 64, device=device),
         "action": torch.rand(batch_size, *steps, action_dim, device=device) * 2 - 1,
     }
+    if config.stage == "savi" and (config.savi_mask_loss_weight or config.savi_attention_mask_loss_weight):
+        # Random object ids in the layout of the builders' `--masks`: one id per pixel, six objects.
+        batch[config.segmentation_key] = torch.randint(
+            0, 6, (batch_size, frames, 64, 64), dtype=torch.uint8, device=device
+        )
+    return batch
 
 
 def frames_per_second(stage: str, batch_size: int, steps: int, device: str) -> float:
