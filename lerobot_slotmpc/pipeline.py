@@ -5,7 +5,9 @@ evaluates with `lerobot-eval` using gradient MPC and the policy prior alone, pri
 Wilson intervals and the planning time per step, and writes a results page (docs/results.md layout).
 `--rows all` adds the paper's comparison rows on the same data and evaluation episodes: w/o policy, MPPI,
 the non-object-centric auto-encoder ablation and GC-BC; `--row-episodes mppi=20` evaluates a slow row on the
-first 20 evaluation episodes only.
+first 20 evaluation episodes only. `--set FIELD=VALUE ...` changes slot_mpc config fields in every Slot-MPC
+training stage (e.g. `--set num_slots=6`: a lever tried end to end; give it its own `--output`), and the
+page's settings note lists them.
 
 - `--profile cpu` (default; configs/cpu/<task>/): sized for a 2-core CPU; on button-press-v3 (the default
   task) it is the README's main job, `make demo`.
@@ -35,6 +37,7 @@ import yaml
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .envs import TASKS
 from .evaluation import decomposition as decomposition_metric, report
+from .evaluation.planning_quality import parse_settings
 from .evaluation.results_doc import DECOMPOSITION_SCORES
 
 REPO = Path(__file__).resolve().parents[1]
@@ -107,6 +110,7 @@ class Job:
     out: Path
     eval_batch_size: int  # environments per lerobot-eval batch, planned for in one call
     row_episodes: dict[str, int]  # rows evaluated on the first N evaluation episodes rather than all
+    settings: tuple[str, ...] = ()  # `FIELD=VALUE` slot_mpc config fields set in every Slot-MPC stage
 
     def episodes_of(self, row: str) -> int:
         return self.row_episodes.get(row, self.sizes.eval_episodes)
@@ -225,9 +229,12 @@ def train_model(job: Job, model: str) -> tuple[Path, list[Step]]:
     steps = {"savi": sizes.savi_steps, "dynamics": sizes.dynamics_steps, "policy": sizes.policy_steps}
     root, prefix = (train_dir, "") if model == "slot_mpc" else (train_dir / model, f"{model} ")
     trained, previous = [], ("--policy.scene_model=autoencoder",) if model == "autoencoder" else ()
+    settings = [f"--policy.{setting}" for setting in job.settings]
     for stage in STAGES:
         out = root / stage
-        trained.append(lerobot_train(job, f"train {prefix}{stage}", stage, steps[stage], out, *previous))
+        trained.append(
+            lerobot_train(job, f"train {prefix}{stage}", stage, steps[stage], out, *previous, *settings)
+        )
         previous = (f"--policy.path={checkpoint_of(out)}",)
     return checkpoint_of(root / STAGES[-1]), trained
 
@@ -250,12 +257,13 @@ def evaluate(job: Job, row: str, checkpoint: Path) -> Step:
 
 def settings_off_paper(job: Job) -> list[str]:
     """`field=value` for each setting of the job's Slot-MPC configs that differs from SlotMPCConfig's defaults
-    (the paper's settings; later stages' files override earlier ones')."""
+    (the paper's settings; later stages' files override earlier ones', and `--set` overrides them all)."""
     defaults = {f.name: f.default for f in fields(SlotMPCConfig) if f.name not in ("stage", "push_to_hub")}
     changed = {}
     for stage in STAGES:
         policy = yaml.safe_load((job.configs / f"{stage}.yaml").read_text())["policy"]
         changed |= {name: value for name, value in policy.items() if name in defaults}
+    changed |= parse_settings(job.settings)
     return [f"{name}={value}" for name, value in changed.items() if value != defaults[name]]
 
 
@@ -311,7 +319,18 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
         metavar="ROW=N",
         help="evaluate these rows on the first N evaluation episodes only, e.g. mppi=20 (default: all)",
     )
+    parser.add_argument(
+        "--set",
+        nargs="+",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="slot_mpc config fields for every Slot-MPC training stage, over the profile's (e.g. num_slots=6)",
+    )
     args = parser.parse_args(argv)
+    try:
+        parse_settings(args.set)
+    except ValueError as error:
+        parser.error(f"--set: {error}")
     suite = next(suite for suite, tasks in TASKS.items() if args.task in tasks)
     configs = REPO / "configs" / ("cpu" if args.profile == "cpu" else "") / args.task
     if not configs.is_dir():
@@ -333,7 +352,8 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
                 f"{sizes.eval_episodes} evaluation episodes."
             )
         row_episodes[row] = int(count)
-    return Job(args.task, suite, configs, sizes, out, args.eval_batch_size, row_episodes), rows
+    job = Job(args.task, suite, configs, sizes, out, args.eval_batch_size, row_episodes, tuple(args.set))
+    return job, rows
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -127,6 +127,23 @@ def test_a_row_can_be_evaluated_on_the_first_episodes_only(monkeypatch, capsys, 
         assert f"--row-episodes {wrong}: give ROW=N" in capsys.readouterr().err
 
 
+def test_set_changes_every_slot_mpc_stage_and_is_listed_for_the_page(monkeypatch, capsys, tmp_path):
+    commands = {}
+    monkeypatch.setattr(pipeline, "run", lambda name, command, *_, **__: commands.setdefault(name, command))
+    job, _ = parse_job(["--output", str(tmp_path), "--set", "num_slots=6", "savi_mask_groups=[0,0,1,1,2,3]"])
+    for model in ("slot_mpc", "autoencoder", "gcbc"):
+        pipeline.train_model(job, model)
+    for name in ("train savi", "train dynamics", "train policy", "train autoencoder savi"):
+        assert {"--policy.num_slots=6", "--policy.savi_mask_groups=[0,0,1,1,2,3]"} <= set(commands[name])
+    assert not any("num_slots" in argument for argument in commands["train gcbc"])
+    assert {"num_slots=6", "savi_mask_groups=[0, 0, 1, 1, 2, 3]"} <= set(settings_off_paper(job))
+    with pytest.raises(SystemExit):
+        parse_job(["--set", "slots=6"])
+    assert "--set: expected FIELD=VALUE with a slot_mpc config field as FIELD, got 'slots=6'" in (
+        capsys.readouterr().err
+    )
+
+
 @pytest.mark.slow
 def test_a_stopped_training_resumes_from_its_last_checkpoint(monkeypatch, capsys, tmp_path):
     """Stopped between its checkpoints, a stage continues from the last one and ends as an unbroken run."""
