@@ -1,5 +1,10 @@
 """The reader installed on import reads the same training samples as LeRobot's, on a real built dataset."""
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 import torch
 from lerobot.datasets.dataset_reader import DatasetReader
@@ -11,6 +16,8 @@ from dataset_builders.build import build
 from lerobot_slotmpc import SlotMPCConfig
 from lerobot_slotmpc.dataset_reading import LEROBOT_QUERY, query_rows_once
 from tests.dataset_builders.helpers import tiny_config
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -57,3 +64,16 @@ def test_every_stage_window_reads_as_lerobot_reads_it(random_with_masks, episode
                     else value == theirs[key]
                 )
                 assert same, f"{stage}: {key} differs"
+
+
+def test_the_benchmark_times_both_readers_on_every_stage(random_with_masks):
+    command = [sys.executable, "benchmarks/dataset_reading.py", "--dataset-root", str(random_with_masks)]
+    result = subprocess.run(
+        command + ["--samples", "3"], cwd=REPO, capture_output=True, text=True, timeout=300
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    timings = json.loads(result.stdout.strip().splitlines()[-1])
+    assert set(timings) == {"savi", "dynamics", "policy"}
+    assert all(
+        set(stage) == {"lerobot", "rows once"} and min(stage.values()) > 0 for stage in timings.values()
+    )
