@@ -2,7 +2,7 @@
 
 Builds random-exploration, expert and evaluation datasets, trains the three stages with `lerobot-train`,
 evaluates with `lerobot-eval` using gradient MPC and the policy prior alone, prints the success table with
-Wilson intervals and the planning time per step, and writes a results page (docs/results.md layout).
+Wilson intervals and the planning time per step, and writes a results page (the layout of docs/cpu_profile/results.md).
 `--rows all` adds the paper's comparison rows on the same data and evaluation episodes: w/o policy, MPPI,
 the non-object-centric auto-encoder ablation and GC-BC; `--row-episodes mppi=20` evaluates a slow row on the
 first 20 evaluation episodes only. `--set FIELD=VALUE ...` changes slot_mpc config fields in every Slot-MPC

@@ -1,4 +1,4 @@
-"""Pictures for docs/results.md, drawn with numpy and Pillow; every function returns a uint8 (H, W, 3) array.
+"""Pictures for the results pages, drawn with numpy and Pillow; every function returns a uint8 (H, W, 3) array.
 
 Image grids of slot decompositions and of real versus predicted rollouts, and the results table as a bar plot
 of success rates with Wilson 95% error bars.

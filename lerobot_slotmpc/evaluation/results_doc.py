@@ -1,6 +1,6 @@
-"""Regenerate docs/results.md and its pictures from evaluation outputs, with no hand edits.
+"""Regenerate a results page (results.md) and its pictures from evaluation outputs, with no hand edits.
 
-    python -m lerobot_slotmpc.evaluation.results_doc MANIFEST.json --out docs/
+    python -m lerobot_slotmpc.evaluation.results_doc MANIFEST.json --out docs/cpu_profile/<task>
 
 The manifest is a JSON object; relative paths in it are resolved against the manifest's folder.
 
@@ -325,7 +325,12 @@ def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("manifest", type=Path, help="the manifest JSON (schema: this module's docstring)")
-    parser.add_argument("--out", type=Path, default=Path("docs"), help="folder for results.md and its PNGs")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="folder for results.md and its PNGs, e.g. docs/cpu_profile/<task>",
+    )
     args = parser.parse_args(argv)
     command = shlex.join(["python", "-m", "lerobot_slotmpc.evaluation.results_doc", *argv])
     print(f"wrote {write_document(args.manifest, args.out, command)}")

@@ -1,4 +1,4 @@
-"""docs/results.md regenerated from a tiny fake lerobot-eval output, a random-weight checkpoint and a synthetic
+"""A results page regenerated from a tiny fake lerobot-eval output, a random-weight checkpoint and a synthetic
 dataset; the pictures' layout on known inputs."""
 
 import json

@@ -51,7 +51,7 @@ policy:
   cost_metric: whitened
   gradient_optimizer: adam
   gradient_step_size: 0.2
-  mppi_weighting: rescaled  # as in the MPPI rows of docs/results.md, run before "paper" became the default
+  mppi_weighting: rescaled  # as in the MPPI rows of docs/cpu_first_run, run before "paper" became the default
 batch_size: 8
 num_workers: 2
 steps: 2400
