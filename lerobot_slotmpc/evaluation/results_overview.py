@@ -119,22 +119,15 @@ def linked(text: str, page: Page) -> str:
     return f"[{text}]({page.link})"
 
 
-def success_table(pages: list[Page]) -> str:
+def gathered_table(pages: list[Page], columns: tuple[str, ...], rows_of) -> str:
+    """One table over the pages' rows (`rows_of(page)`), the first column the task linked to its page; a
+    column a page lacks is n/a."""
     body = [
-        [linked(row["task"], page), *(row.get(column, "n/a") for column in SUCCESS_COLUMNS[1:])]
+        [linked(row["task"], page), *(row.get(column, "n/a") for column in columns[1:])]
         for page in pages
-        for row in page.success
+        for row in rows_of(page)
     ]
-    return table(SUCCESS_COLUMNS, body)
-
-
-def paired_table(pages: list[Page]) -> str:
-    body = [
-        [linked(row["task"], page), *(row[column] for column in PAIRED_COLUMNS[1:])]
-        for page in pages
-        for row in page.paired
-    ]
-    return table(PAIRED_COLUMNS, body)
+    return table(columns, body)
 
 
 def pair(scores: dict, first: str, second: str) -> str:
@@ -189,14 +182,14 @@ def write_overview(manifest_path: Path, out: Path, command: str) -> Path:
         "(the commands, commits, hardware and times of every row are on its page); edit the manifest and "
         "rerun it rather than editing this file.",
         "## Success rates",
-        success_table(pages),
+        gathered_table(pages, SUCCESS_COLUMNS, lambda page: page.success),
         "Successes over each run's lerobot-eval episodes with Wilson 95% intervals, as on each task's page "
         "(the task links to it), where the row's settings and commands are.",
     ]
     if any(page.paired for page in pages):
         sections += [
             "## Paired comparisons",
-            paired_table(pages),
+            gathered_table(pages, PAIRED_COLUMNS, lambda page: page.paired),
             "Two runs on the same evaluation episodes: episodes both, only one or neither solved, and the "
             "two-sided exact McNemar p-value of the difference.",
         ]
