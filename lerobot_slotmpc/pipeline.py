@@ -29,6 +29,7 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass, fields, replace
+from itertools import pairwise
 from pathlib import Path
 
 import torch
@@ -257,14 +258,28 @@ def evaluate(job: Job, row: str, checkpoint: Path) -> Step:
 
 def settings_off_paper(job: Job) -> list[str]:
     """`field=value` for each setting of the job's Slot-MPC configs that differs from SlotMPCConfig's defaults
-    (the paper's settings; later stages' files override earlier ones', and `--set` overrides them all)."""
+    (the paper's settings). Each stage inherits the settings of the one before and its file overrides them
+    (`--set` overrides them all); where a later stage changes a setting, the page names it, e.g.
+    `slot_burn_in=8 (policy stage: 0)`."""
     defaults = {f.name: f.default for f in fields(SlotMPCConfig) if f.name not in ("stage", "push_to_hub")}
-    changed = {}
+    by_stage, current = {}, {}
     for stage in STAGES:
         policy = yaml.safe_load((job.configs / f"{stage}.yaml").read_text())["policy"]
-        changed |= {name: value for name, value in policy.items() if name in defaults}
-    changed |= parse_settings(job.settings)
-    return [f"{name}={value}" for name, value in changed.items() if value != defaults[name]]
+        current = current | {name: value for name, value in policy.items() if name in defaults}
+        by_stage[stage] = current | parse_settings(job.settings)
+    listed = []
+    for name in dict.fromkeys(name for settings in by_stage.values() for name in settings):
+        values = [(None, defaults[name])] + [
+            (stage, settings.get(name, defaults[name])) for stage, settings in by_stage.items()
+        ]
+        changes = [(stage, value) for (_, before), (stage, value) in pairwise(values) if value != before]
+        if not changes:
+            continue
+        (first_stage, first), *later = changes
+        notes = [f"from the {first_stage} stage"] if first_stage != STAGES[0] else []
+        notes += [f"{stage} stage: {value}" for stage, value in later]
+        listed.append(f"{name}={first}" + (f" ({'; '.join(notes)})" if notes else ""))
+    return listed
 
 
 def hardware() -> str:

@@ -76,7 +76,11 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
 
 def test_settings_off_the_defaults_are_listed_for_the_page():
     cpu = settings_off_paper(parse_job(["--task", "button-press-v3"])[0])
-    assert {"slot_dim=64", "encoder_downsample=2", "slot_burn_in=8", "goal_tracking_steps=8"} <= set(cpu)
+    assert {"slot_dim=64", "encoder_downsample=2", "goal_tracking_steps=8"} <= set(cpu)
+    assert {
+        "slot_burn_in=8 (policy stage: 0)",
+        "predictor_zero_init_head=True (from the dynamics stage)",
+    } <= set(cpu)
     assert {"savi_mask_loss_weight=1.0", "cost_metric=whitened", "gradient_optimizer=adam"} <= set(cpu)
     paper = settings_off_paper(parse_job(["--profile", "paper", "--task", "button-press-v3"])[0])
     assert not any(setting.startswith(("slot_dim=", "slot_burn_in=")) for setting in paper)
