@@ -105,6 +105,7 @@ def simulator_info(sim: Simulator) -> dict:
         "action_dim": sim.action_dim,
         "max_episode_steps": sim.max_episode_steps,
         "object_names": list(sim.object_names),
+        "state_names": list(sim.state_names),
     }
 
 

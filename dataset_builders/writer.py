@@ -1,7 +1,8 @@
 """Writing episodes, in order, into a LeRobotDataset v3 plus the side files described in `metadata`.
 
 Features (S = image size, k = the simulator's system-state size, A = its action size):
-``observation.image`` image (S, S, 3) uint8, ``observation.environment_state`` float32 (k,),
+``observation.image`` image (S, S, 3) uint8, ``observation.environment_state`` float32 (k,) named by the
+simulator's `state_names`,
 ``action`` float32 (A,), ``next.reward`` float32 (1,), ``next.success`` bool (1,); with masks also
 ``observation.segmentation`` uint8 (S, S), each pixel's object id (stored as an array, so it reads back
 exactly), the names of the ids in ``meta/slotmpc_masks.json``.
@@ -21,14 +22,18 @@ from dataset_builders.rollout import Episode
 _ROBOTS = {"metaworld": "sawyer", "robosuite": "panda"}
 
 
-def dataset_features(image_size: int, state_dim: int, action_dim: int, masks: bool) -> dict:
+def dataset_features(image_size: int, state_names: list[str], action_dim: int, masks: bool) -> dict:
     features = {
         "observation.image": {
             "dtype": "image",
             "shape": (image_size, image_size, 3),
             "names": ["height", "width", "channels"],
         },
-        "observation.environment_state": {"dtype": "float32", "shape": (state_dim,), "names": None},
+        "observation.environment_state": {
+            "dtype": "float32",
+            "shape": (len(state_names),),
+            "names": list(state_names),
+        },
         "action": {"dtype": "float32", "shape": (action_dim,), "names": None},
         "next.reward": {"dtype": "float32", "shape": (1,), "names": None},
         "next.success": {"dtype": "bool", "shape": (1,), "names": None},
@@ -59,7 +64,7 @@ class DatasetWriter:
                 fps=episode.info["fps"],
                 features=dataset_features(
                     self.config.image_size,
-                    episode.states.shape[1],
+                    episode.info["state_names"],
                     episode.actions.shape[1],
                     self.config.records_masks,
                 ),

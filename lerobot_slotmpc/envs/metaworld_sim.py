@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 from metaworld import MT1
 
-from lerobot_slotmpc.envs.simulators import GRIPPER, ROBOT_ARM, TABLE, Simulator
+from lerobot_slotmpc.envs.simulators import GRIPPER, ROBOT_ARM, TABLE, Simulator, pose_names
 
 _CAMERA_POS = (0.75, 0.075, 0.7)
 _DESCRIPTIONS = {
@@ -29,8 +29,10 @@ _TASK_OBJECTS = {
     "button-press-v3": {"button box": ("box",), "button": ("button",)},
     "lever-pull-v3": {"lever base": ("lever",), "lever": ("lever_link1",)},
 }
-# Meta-World's current 18 observation values: hand xyz, gripper opening, object 1 pos+quat, object 2 pos+quat.
+# Meta-World's current 18 observation values: hand xyz, gripper opening, object 1 pos+quat, object 2 pos+quat
+# (these tasks have one object; the second's values are zero).
 _OBJECT_POS = slice(4, 7)
+_STATE_OBJECT = {"button-press-v3": "button", "lever-pull-v3": "lever"}
 
 
 class MetaWorldSimulator(Simulator):
@@ -82,6 +84,11 @@ class MetaWorldSimulator(Simulator):
     def system_state(self) -> np.ndarray:
         """Hand position, gripper opening and object poses (Meta-World's 18 current observation values)."""
         return self._env._get_curr_obs_combined_no_goal().astype(np.float32)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        hand = (*pose_names("hand", quaternion=False), "gripper_opening")
+        return hand + pose_names(_STATE_OBJECT[self.task]) + pose_names("object2")
 
     def eef_position(self) -> np.ndarray:
         return self._env.tcp_center.copy()

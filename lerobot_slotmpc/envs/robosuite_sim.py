@@ -30,7 +30,7 @@ import numpy as np
 import robosuite
 from robosuite.controllers import load_composite_controller_config
 
-from lerobot_slotmpc.envs.simulators import GRIPPER, ROBOT_ARM, TABLE, Simulator
+from lerobot_slotmpc.envs.simulators import GRIPPER, ROBOT_ARM, TABLE, Simulator, pose_names
 
 # Square D1 placement ranges (metres / radians, table frame).
 SQUARE_D1_NUT_X = (-0.2, 0.0)
@@ -157,6 +157,14 @@ class RobosuiteSimulator(Simulator):
         if "peg" in self._bodies:
             parts.append(data.xpos[self._bodies["peg"]])
         return np.concatenate(parts).astype(np.float32)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        arm = tuple(f"arm_joint{i}" for i in range(len(self._arm_qpos)))
+        fingers = tuple(f"finger_joint{i}" for i in range(len(self._gripper_qpos)))
+        names = arm + pose_names("eef") + fingers
+        names += sum((pose_names(name) for name in self._movable), ())
+        return names + (pose_names("peg", quaternion=False) if "peg" in self._bodies else ())
 
     def eef_position(self) -> np.ndarray:
         return self._data.site_xpos[self._eef_site].copy()

@@ -75,6 +75,11 @@ class Simulator(abc.ABC):
     def system_state(self) -> np.ndarray:
         """Low-dimensional state (robot and objects), float32, for state-distance success tests."""
 
+    @property
+    @abc.abstractmethod
+    def state_names(self) -> tuple[str, ...]:
+        """The name of each value of `system_state`, e.g. ``hand_x``."""
+
     @abc.abstractmethod
     def eef_position(self) -> np.ndarray:
         """End-effector position (world frame, metres)."""
@@ -135,6 +140,13 @@ class Simulator(abc.ABC):
 
     def close(self) -> None:
         self._renderer.close()
+
+
+def pose_names(name: str, position: bool = True, quaternion: bool = True) -> tuple[str, ...]:
+    """`name`'s position (``name_x`` ...) and quaternion (``name_q0`` ... in the simulator's own order)."""
+    return tuple(f"{name}_{axis}" for axis in "xyz" if position) + tuple(
+        f"{name}_q{i}" for i in range(4) if quaternion
+    )
 
 
 def _geom_objects(model: mujoco.MjModel, roots: dict[str, tuple[int, ...]]) -> np.ndarray:

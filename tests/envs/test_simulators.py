@@ -36,6 +36,22 @@ def test_interface(sim):
     assert isinstance(info, dict)
 
 
+def test_state_names_name_the_state_values(sim):
+    sim.reset(0)
+    sim.step(np.full(sim.action_dim, 0.5, np.float32))
+    state = dict(zip(sim.state_names, sim.system_state(), strict=True))
+    assert len(state) == len(sim.state_names)  # unique names
+    # the task bodies' named positions are theirs (Meta-World's hand is the hand body, not the tool centre)
+    position_names = [name[:-2] for name in sim.state_names if name.endswith("_x")]
+    objects = [name for name in position_names if name not in ("hand", "eef", "object2")]
+    positions = [[state[f"{name}_{axis}"] for axis in "xyz"] for name in objects]
+    if sim.suite == "metaworld":
+        expected = sim.object_positions()
+    else:
+        expected = [sim.body_pose(name)[0] for name in objects]
+    np.testing.assert_allclose(positions, expected, atol=1e-6)
+
+
 def test_an_unsolved_step_is_rewarded_for_progress(sim):
     # Meta-World's reward is dense, robosuite's staged: both already reward the hand's distance to the object.
     sim.reset(0)
