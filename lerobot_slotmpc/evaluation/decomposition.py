@@ -41,8 +41,7 @@ from torch import Tensor
 from dataset_builders.metadata import MASKS_KEY, load_mask_names
 
 from ..envs.simulators import BACKGROUND, TABLE
-from ..modeling_slot_mpc import SlotMPCPolicy
-from .trajectories import EncodedEpisodes, EpisodeReader, decoded
+from .trajectories import EncodedEpisodes, EpisodeReader, add_episode_arguments, decoded
 
 # Which masks are scored: (suffix of the result's keys, kind of masks, label in the printed table).
 MASK_KINDS = (
@@ -193,18 +192,10 @@ def format_result(result: dict) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--policy-path", required=True, help="a slot_mpc checkpoint (pretrained_model folder)"
-    )
-    parser.add_argument(
-        "--dataset-root", required=True, help="a LeRobotDataset with object masks (an eval split)"
-    )
-    parser.add_argument("--episodes", type=int, help="measure the first N episodes (default: all)")
-    parser.add_argument("--device", default="cpu")
+    add_episode_arguments(parser, "a LeRobotDataset with object masks (an eval split)")
     parser.add_argument("--json", type=Path, help="also write the result to this JSON file")
     args = parser.parse_args(argv)
-    policy = SlotMPCPolicy.from_trained(args.policy_path, ("savi",), "Measuring decomposition", args.device)
-    result = decomposition_metrics(EncodedEpisodes.of_policy(policy, args.dataset_root, args.episodes))
+    result = decomposition_metrics(EncodedEpisodes.from_arguments(args, "Measuring decomposition"))
     print(format_result(result))
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))

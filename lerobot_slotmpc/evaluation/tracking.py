@@ -15,9 +15,8 @@ import json
 import torch
 from torch import Tensor
 
-from ..modeling_slot_mpc import SlotMPCPolicy
 from ..models.blocks import SceneModel
-from .trajectories import EncodedEpisodes, decoded
+from .trajectories import EncodedEpisodes, add_episode_arguments, decoded
 
 FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 
@@ -54,12 +53,9 @@ def tracking_drift(episodes: EncodedEpisodes) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--policy-path", required=True, help="a slot_mpc pretrained_model folder")
-    parser.add_argument("--dataset-root", required=True, help="a local LeRobotDataset of whole episodes")
-    parser.add_argument("--episodes", type=int, default=None, help="first N episodes (default: all)")
+    add_episode_arguments(parser, "a local LeRobotDataset of whole episodes")
     args = parser.parse_args(argv)
-    policy = SlotMPCPolicy.from_trained(args.policy_path, ("savi",), "Measuring slot tracking")
-    print(json.dumps(tracking_drift(EncodedEpisodes.of_policy(policy, args.dataset_root, args.episodes))))
+    print(json.dumps(tracking_drift(EncodedEpisodes.from_arguments(args, "Measuring slot tracking"))))
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """Reading recorded trajectories back from local LeRobotDatasets (built by `python -m dataset_builders`)."""
 
+import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,6 +99,14 @@ class EncodedEpisodes:
         reader.require_image_size(policy.config.image_size)
         return cls(policy.scene, reader, episodes)
 
+    @classmethod
+    def from_arguments(cls, args: argparse.Namespace, purpose: str) -> "EncodedEpisodes":
+        """The episodes and the scene model (whose SAVi stage must be trained) of `add_episode_arguments`."""
+        from ..modeling_slot_mpc import SlotMPCPolicy
+
+        policy = SlotMPCPolicy.from_trained(args.policy_path, ("savi",), purpose, args.device)
+        return cls.of_policy(policy, args.dataset_root, args.episodes)
+
     def frames(self, episode: int) -> Tensor:
         return self.reader.frames(episode).to(self.device)
 
@@ -124,6 +133,16 @@ class EncodedEpisodes:
         Slot Attention (None for others)."""
         self.slots(episode)
         return self._attention.get(episode)
+
+
+def add_episode_arguments(parser: argparse.ArgumentParser, dataset_help: str) -> None:
+    """The command-line arguments of a measurement of a checkpoint's slots on a dataset's episodes."""
+    parser.add_argument(
+        "--policy-path", required=True, help="a slot_mpc checkpoint (pretrained_model folder)"
+    )
+    parser.add_argument("--dataset-root", required=True, help=dataset_help)
+    parser.add_argument("--episodes", type=int, help="the first N episodes (default: all)")
+    parser.add_argument("--device", default="cpu")
 
 
 @torch.no_grad()

@@ -1,0 +1,115 @@
+"""What do the slots hold? Linear probes of the simulator's state from the tracked slots.
+
+    python -m lerobot_slotmpc.evaluation.probe --policy-path CKPT --dataset-root ROOT [--episodes N]
+
+For each value of the dataset's recorded state (``observation.environment_state``: the hand's and the task
+objects' positions, named in the feature) a ridge regression from the slots, tracked through each episode
+as `select_action` tracks them, is fitted on the frames of the first episodes and scored on those of the
+rest, by R² (1: the slots hold the value linearly; 0: no better than its mean; below 0: worse). Two probes
+per value: all slots together (concatenated in slot order, which learned slot initialisations keep from
+episode to episode) and each slot alone, the best of which is named. Values constant over the training
+frames are left out. The last printed line is the result as one JSON object.
+"""
+
+import argparse
+import json
+
+import torch
+from lerobot.utils.constants import OBS_ENV_STATE
+from torch import Tensor
+
+from .trajectories import EncodedEpisodes, add_episode_arguments
+
+HELD_OUT_FRACTION = 0.3  # of the episodes, the last ones: the probes are scored there
+
+
+def ridge_r2(train_x: Tensor, train_y: Tensor, test_x: Tensor, test_y: Tensor, ridge: float) -> Tensor:
+    """R² (K,) on the test rows of a ridge regression from features (M, F) to targets (M, K) fitted on the
+    training rows; features are standardised by their training statistics, `ridge` weighs the penalty."""
+    mean, std = train_x.mean(0), train_x.std(0).clamp(min=1e-6)
+    train_x, test_x = (train_x - mean) / std, (test_x - mean) / std
+    target_mean = train_y.mean(0)
+    gram = train_x.T @ train_x + ridge * torch.eye(train_x.shape[1], dtype=train_x.dtype)
+    weights = torch.linalg.solve(gram, train_x.T @ (train_y - target_mean))
+    residual = (test_y - target_mean - test_x @ weights).pow(2).sum(0)
+    return 1 - residual / (test_y - test_y.mean(0)).pow(2).sum(0).clamp(min=1e-12)
+
+
+def state_names(episodes: EncodedEpisodes) -> list[str]:
+    """The names of the recorded state's values (``state[i]`` where the dataset names none)."""
+    feature = episodes.reader.dataset.features.get(OBS_ENV_STATE)
+    if feature is None:
+        raise KeyError(
+            f"{episodes.reader.root} has no '{OBS_ENV_STATE}' feature to probe for; build the dataset with "
+            "`python -m dataset_builders`"
+        )
+    return feature["names"] or [f"state[{i}]" for i in range(feature["shape"][0])]
+
+
+def probe_r2(slots: list[Tensor], states: list[Tensor], held_out: int, ridge: float) -> dict[str, Tensor]:
+    """Probes of episodes' states (T, K) from their slots (T, N, D), fitted on all but the last `held_out`
+    episodes and scored on those: R² (K,) from all slots, the best single slot's R² (K,) and its index (K,),
+    and which of the K values vary over the training frames (the others' entries are meaningless)."""
+    split = len(slots) - held_out
+    if split < 1 or held_out < 1:
+        raise ValueError(f"probes need at least 2 episodes (some to fit, some to score), got {len(slots)}")
+    train_x, test_x = torch.cat(slots[:split]).double(), torch.cat(slots[split:]).double()
+    train_y, test_y = torch.cat(states[:split]).double(), torch.cat(states[split:]).double()
+    per_slot = torch.stack(
+        [ridge_r2(train_x[:, n], train_y, test_x[:, n], test_y, ridge) for n in range(train_x.shape[1])]
+    )
+    best, slot = per_slot.max(0)
+    all_slots = ridge_r2(train_x.flatten(1), train_y, test_x.flatten(1), test_y, ridge)
+    return {"all_slots": all_slots, "best_slot": best, "slot": slot, "varying": train_y.std(0) > 1e-6}
+
+
+def slot_probes(
+    episodes: EncodedEpisodes, held_out_fraction: float = HELD_OUT_FRACTION, ridge: float = 1.0
+) -> dict:
+    """`probe_r2` of the recorded state from the tracked slots of encoded episodes, by state value name."""
+    names = state_names(episodes)
+    held_out = max(1, round(held_out_fraction * episodes.count))
+    slots = [episodes.slots(episode)["tracked"].cpu() for episode in range(episodes.count)]
+    states = [episodes.reader.column(episode, OBS_ENV_STATE) for episode in range(episodes.count)]
+    r2 = probe_r2(slots, states, held_out, ridge)
+    return {
+        "r2": {
+            name: {
+                "all_slots": round(float(r2["all_slots"][k]), 3),
+                "best_slot": round(float(r2["best_slot"][k]), 3),
+                "slot": int(r2["slot"][k]),
+            }
+            for k, name in enumerate(names)
+            if r2["varying"][k]
+        },
+        "fit_episodes": episodes.count - held_out,
+        "scored_episodes": held_out,
+        "scored_frames": sum(len(episode) for episode in states[-held_out:]),
+    }
+
+
+def format_result(result: dict) -> str:
+    lines = [
+        f"R² on {result['scored_frames']} frames of {result['scored_episodes']} held-out episodes "
+        f"(fitted on {result['fit_episodes']}):",
+        f"{'value':<20} {'all slots':>10} {'best slot':>10}",
+    ]
+    for name, r2 in result["r2"].items():
+        lines.append(f"{name:<20} {r2['all_slots']:>10.3f} {r2['best_slot']:>10.3f} (slot {r2['slot']})")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_episode_arguments(parser, "a LeRobotDataset of whole episodes (an eval split)")
+    parser.add_argument("--held-out-fraction", type=float, default=HELD_OUT_FRACTION)
+    parser.add_argument("--ridge", type=float, default=1.0, help="weight of the ridge penalty")
+    args = parser.parse_args(argv)
+    episodes = EncodedEpisodes.from_arguments(args, "Probing slots")
+    result = slot_probes(episodes, args.held_out_fraction, args.ridge)
+    print(format_result(result))
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
