@@ -44,13 +44,11 @@ policy:
   # up to it, where the scene changes 0.0025-0.0067 over 8 steps.
   slot_burn_in: 8
   goal_tracking_steps: 8
-  # Gradient MPC: Adam, step 0.2, on the cost whitened by how the slots move in cOCVP's training data (the
-  # paper's: plain steps of 0.001 on the Euclidean cost). Chosen on button-press-v3's validation split
-  # (docs/cpu_mask_supervised, session 14): 8/20 episodes, against 0/20 for Adam 0.2 on the Euclidean cost
-  # and 6/20 for the prior alone; the paper's step leaves the prior's action unchanged.
-  cost_metric: whitened
-  gradient_optimizer: adam
-  gradient_step_size: 0.2
+  # Gradient MPC: the paper's planner (plain steps of 0.001 on the Euclidean cost). Chosen on
+  # button-press-v3's validation split for the prior trained with slot_burn_in 0 (docs/cpu_profile, session
+  # 22): 10/20 episodes, as Adam 0.05 on the whitened cost (10/20, mean highest reward 1.09 against 1.34);
+  # the prior alone 9/20, Adam 0.02 9/20, Adam 0.2 on the whitened cost (session 14's choice for the
+  # burn-in-8 prior) 5/20, Adam 0.2 on the Euclidean cost 1/20.
   mppi_weighting: rescaled  # as in the MPPI rows of docs/cpu_first_run, run before "paper" became the default
 batch_size: 8
 num_workers: 2
