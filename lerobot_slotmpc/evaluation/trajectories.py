@@ -12,6 +12,7 @@ from torch import Tensor
 
 from dataset_builders import load_episode_metadata
 
+from ..modeling_slot_mpc import SlotMPCPolicy
 from ..models.blocks import SceneModel
 
 HELD_OUT_SPLITS = ("eval", "val")  # never trained on; results are reported on eval
@@ -102,8 +103,6 @@ class EncodedEpisodes:
     @classmethod
     def from_arguments(cls, args: argparse.Namespace, purpose: str) -> "EncodedEpisodes":
         """The episodes and the scene model (whose SAVi stage must be trained) of `add_episode_arguments`."""
-        from ..modeling_slot_mpc import SlotMPCPolicy
-
         policy = SlotMPCPolicy.from_trained(args.policy_path, ("savi",), purpose, args.device)
         return cls.of_policy(policy, args.dataset_root, args.episodes)
 

@@ -41,7 +41,7 @@ def test_cli_probes_the_named_state_of_a_real_eval_split(tiny_checkpoint, metawo
     main(["--policy-path", str(tiny_checkpoint(4)), "--dataset-root", str(metaworld_eval)])
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert (result["fit_episodes"], result["scored_episodes"]) == (1, 1)
-    # the tiny checkpoint has 4 slots; the hand moves in every episode; the second object's values are zero in this one-object task
+    # the hand moves in every episode; the second object's values are zero in this one-object task
     assert {"hand_x", "hand_y", "hand_z"} <= result["r2"].keys()
     assert not any(name.startswith("object2") for name in result["r2"])
-    assert all(value["slot"] in range(4) for value in result["r2"].values())
+    assert all(value["slot"] in range(4) for value in result["r2"].values())  # the tiny model's 4 slots
