@@ -76,6 +76,10 @@ class SlotMPCConfig(GoalImageConfig):
     policy_heads: int = 4
     policy_head_dim: int = 64
     policy_mlp_dim: int = 1024
+    # Whiten the prior's input slots by the mean and covariance of its training slots (pooled over slots;
+    # recorded in training, saved with the weights; `slot_whitening_eps`), so that the rarely varying
+    # directions that hold a small object's position weigh as much as the rest. Off: the paper's raw slots.
+    policy_input_whitening: bool = False
 
     # --- Training clips and losses.
     savi_frames: int = 8

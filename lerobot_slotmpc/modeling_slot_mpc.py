@@ -139,7 +139,8 @@ class SlotMPCPolicy(PreTrainedPolicy):
         self.dynamics = ActionConditionedPredictor(
             **io, **transformer_sizes(config, "predictor"), zero_init_head=config.predictor_zero_init_head
         )
-        self.prior = SlotPolicy(**io, **transformer_sizes(config, "policy"))
+        whitening_eps = config.slot_whitening_eps if config.policy_input_whitening else None
+        self.prior = SlotPolicy(**io, **transformer_sizes(config, "policy"), whitening_eps=whitening_eps)
         # One flag per stage, saved with the weights: which modules have been trained so far.
         self.register_buffer("trained_stages", torch.zeros(len(STAGES), dtype=torch.bool))
         for module in self._modules_of_other_stages():
@@ -215,6 +216,8 @@ class SlotMPCPolicy(PreTrainedPolicy):
             valid = valid & ~batch[f"{ACTION}_is_pad"]
         if stage == "dynamics":
             return self._dynamics_loss(slots, actions, frames, valid)
+        if self.training and self.prior.input_whitening is not None:
+            self.prior.input_whitening.observe(slots[valid])
         loss = masked_mse(self.prior(slots), actions, valid)
         return loss, {"action_loss": loss.item()}
 
@@ -308,6 +311,8 @@ class SlotMPCPolicy(PreTrainedPolicy):
                 tuple(dict.fromkeys(needed)), f"Planning with planner '{self.config.planner}'"
             )
             self._require_finite_weights()
+            if self.planner.uses_prior:
+                self._require_prior_statistics()
         frame, goal = observed_images(self.goal_picture(batch), self.config)
         self._slots = self._track(frame)
         if self.config.goal_tracking_steps or self._goal is None or not torch.equal(goal, self._goal):
@@ -338,6 +343,16 @@ class SlotMPCPolicy(PreTrainedPolicy):
                     f"The weight {name} of this checkpoint contains NaN or inf (a diverged training run?); "
                     "plan with an earlier checkpoint or retrain that stage."
                 )
+
+    def _require_prior_statistics(self) -> None:
+        """A clear error for a prior set to whiten its input slots that never observed any."""
+        whitening = self.prior.input_whitening
+        if whitening is not None and not whitening.measured:
+            raise RuntimeError(
+                "policy_input_whitening is on, but this checkpoint's prior has no statistics of its input "
+                "slots (it was trained without the option): drop --policy.policy_input_whitening=true, or "
+                "train the policy stage with it."
+            )
 
     @torch.no_grad()
     def decode_predicted_latents(self, latents: Tensor) -> Tensor:

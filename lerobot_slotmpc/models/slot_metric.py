@@ -1,11 +1,19 @@
-"""A metric on slot space in units of how slots move: differences whitened by the second moment of the slot
-changes seen in training, so that directions in which slots rarely change weigh as much as the few in
-which they change a lot."""
+"""Slot space in units of what training saw: differences whitened by the second moment of the slot changes
+seen in training (so that directions in which slots rarely change weigh as much as the few in which they
+change a lot), and slots whitened by their own mean and covariance."""
 
 import torch
 from torch import Tensor, nn
 
 SLOT_METRICS = ("euclidean", "whitened")
+
+
+def whitening_matrix(moment: Tensor, eps: float) -> Tensor:
+    """The matrix W (D, D) for which x @ W is x in units of the second moment `moment` (D, D). `eps` times
+    the mean eigenvalue is added to every eigenvalue, so directions never seen to vary stay bounded."""
+    values, vectors = torch.linalg.eigh(moment.float())
+    scale = (values.clamp_min(0) + eps * values.clamp_min(0).mean()).rsqrt()
+    return (vectors * scale) @ vectors.T
 
 
 class SlotChangeMetric(nn.Module):
@@ -30,13 +38,51 @@ class SlotChangeMetric(nn.Module):
         self.second_moment += (x.T @ x / len(x) - self.second_moment) / self.batches
 
     def whitening(self, eps: float) -> Tensor:
-        """The matrix W (D, D) for which x @ W is x in units of the observed changes. `eps` times the mean
-        eigenvalue is added to every eigenvalue, so directions in which slots never changed stay bounded."""
         if not self.measured:
             raise RuntimeError(
                 "This cOCVP has no statistics of slot changes (trained before they were recorded, or not yet "
                 "trained): train the dynamics stage again, or use the euclidean slot metric."
             )
-        values, vectors = torch.linalg.eigh(self.second_moment.float())
-        scale = (values.clamp_min(0) + eps * values.clamp_min(0).mean()).rsqrt()
-        return (vectors * scale) @ vectors.T
+        return whitening_matrix(self.second_moment, eps)
+
+
+class SlotWhitening(nn.Module):
+    """Slots minus their running mean, in units of their running covariance (pooled over slots).
+
+    Every observed batch weighs alike; the covariance is combined from each batch's own centred covariance
+    and mean, so that directions of small variance around a large mean keep their precision. The whitening
+    is kept up to date as a buffer, so applying it is one matrix product (nothing data-dependent inside a
+    compiled planning pass); before any batch it is the identity.
+    """
+
+    def __init__(self, slot_dim: int, eps: float):
+        super().__init__()
+        self.eps = eps
+        self.register_buffer("mean", torch.zeros(slot_dim))
+        self.register_buffer("covariance", torch.zeros(slot_dim, slot_dim))
+        self.register_buffer("batches", torch.zeros((), dtype=torch.long))
+        self.register_buffer("matrix", torch.eye(slot_dim))
+
+    @property
+    def measured(self) -> bool:
+        return bool(self.batches > 0)
+
+    @torch.no_grad()
+    def observe(self, slots: Tensor) -> None:
+        """Add one batch of slots (..., D)."""
+        x = slots.reshape(-1, slots.shape[-1]).float()
+        if not len(x):
+            return
+        self.batches += 1
+        n, mean = self.batches.item(), x.mean(0)
+        shift = mean - self.mean
+        centred = x - mean
+        batch_covariance = centred.T @ centred / len(x)
+        self.covariance += (batch_covariance - self.covariance) / n + (n - 1) / n**2 * torch.outer(
+            shift, shift
+        )
+        self.mean += shift / n
+        self.matrix.copy_(whitening_matrix(self.covariance, self.eps))
+
+    def forward(self, slots: Tensor) -> Tensor:
+        return (slots - self.mean.to(slots.dtype)) @ self.matrix.to(slots.dtype)

@@ -1,9 +1,9 @@
-"""The slot-change metric: its running statistics, and the whitening they define."""
+"""The slot-change metric and the slot whitening: their running statistics, and the whitening they define."""
 
 import pytest
 import torch
 
-from lerobot_slotmpc.models.slot_metric import SlotChangeMetric
+from lerobot_slotmpc.models.slot_metric import SlotChangeMetric, SlotWhitening
 
 
 def test_the_running_second_moment_pools_equal_batches():
@@ -30,3 +30,15 @@ def test_whitened_changes_weigh_every_direction_alike():
 def test_an_unmeasured_metric_names_the_fix():
     with pytest.raises(RuntimeError, match="train the dynamics stage again"):
         SlotChangeMetric(3).whitening(eps=0.01)
+
+
+def test_slot_whitening_centres_and_whitens_the_slots_it_observed():
+    whitening, scales = SlotWhitening(4, eps=1e-9), torch.tensor([3.0, 0.01, 0.02, 0.05])
+    slots = torch.randn(6, 500, 2, 4) * scales + torch.tensor([1.0, -2.0, 0.5, 0.0])
+    torch.testing.assert_close(whitening(slots[0]), slots[0])  # the identity until it has seen a batch
+    for batch in slots:
+        whitening.observe(batch)
+    whitened = whitening(slots.reshape(-1, 4))
+    torch.testing.assert_close(whitened.mean(0), torch.zeros(4), atol=1e-3, rtol=0)
+    torch.testing.assert_close(whitened.T @ whitened / len(whitened), torch.eye(4), atol=0.02, rtol=0)
+    assert whitening.batches == 6

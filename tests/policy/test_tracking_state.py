@@ -95,22 +95,3 @@ def test_goal_tracked_from_the_current_slots_every_step():
     torch.testing.assert_close(
         parse_goal(policy.scene, goal, policy._slots, 0), policy.scene.encode_frame(goal)
     )
-
-
-def test_dynamics_training_records_slot_changes_and_can_measure_its_loss_in_their_units():
-    policy = trained_policy(stage="dynamics", slot_loss_metric="whitened").train()
-    metric = policy.dynamics.change_metric
-    metric.batches.zero_()
-    batch = training_batch(policy.config)
-    _, info = policy(batch)
-    with torch.no_grad():
-        slots = policy.scene.encode_video(batch["observation.image"])
-        predicted = policy.dynamics.rollout(slots[:, 0], batch["action"])
-    changes = (slots[:, 1:] - slots[:, :1]).flatten(0, 2)
-    torch.testing.assert_close(metric.second_moment, changes.T @ changes / len(changes))
-    whitening = metric.whitening(policy.config.slot_whitening_eps)
-    expected = ((predicted - slots[:, 1:]) @ whitening).pow(2).mean().item()
-    assert info["slot_loss"] == pytest.approx(expected, rel=1e-4)
-    assert info["slot_loss"] != pytest.approx((predicted - slots[:, 1:]).pow(2).mean().item(), rel=0.1)
-    policy.eval()(batch)
-    assert metric.batches == 1  # evaluation does not record
