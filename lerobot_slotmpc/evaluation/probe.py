@@ -1,23 +1,28 @@
-"""What do the slots hold? Linear probes of the simulator's state from the tracked slots.
+"""What do the slots hold, and does the prior read it? Linear probes from the tracked slots.
 
     python -m lerobot_slotmpc.evaluation.probe --policy-path CKPT --dataset-root ROOT [--episodes N]
 
 For each value of the dataset's recorded state (``observation.environment_state``: the hand's and the task
-objects' positions, named in the feature) a ridge regression from the slots, tracked through each episode
-as `select_action` tracks them, is fitted on the frames of the first episodes and scored on those of the
-rest, by R² (1: the slots hold the value linearly; 0: no better than its mean; below 0: worse). Two probes
-per value: all slots together (concatenated in slot order, which learned slot initialisations keep from
-episode to episode) and each slot alone, the best of which is named. Values constant over the training
-frames are left out. The last printed line is the result as one JSON object.
+objects' positions, named in the feature) and of its recorded action, a ridge regression from the slots,
+tracked through each episode as `select_action` tracks them, is fitted on the frames of the first episodes
+and scored on those of the rest, by R² (1: the slots hold the value linearly; 0: no better than its mean;
+below 0: worse). Two probes per value: all slots together (concatenated in slot order, which learned slot
+initialisations keep from episode to episode) and each slot alone, the best of which is named. Values
+constant over the training frames are left out. Where the checkpoint's prior is trained, the prior's own
+actions are scored alike on the held-out frames (R² against the recorded actions, on demonstrations: what
+it learned to read), from the tracked slots and from each frame's slots parsed afresh. The last printed
+line is the result as one JSON object.
 """
 
 import argparse
 import json
 
 import torch
-from lerobot.utils.constants import OBS_ENV_STATE
-from torch import Tensor
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE
+from torch import Tensor, nn
 
+from ..configuration_slot_mpc import STAGES
+from ..modeling_slot_mpc import SlotMPCPolicy
 from .trajectories import EncodedEpisodes, add_episode_arguments
 
 HELD_OUT_FRACTION = 0.3  # of the episodes, the last ones: the probes are scored there
@@ -31,19 +36,24 @@ def ridge_r2(train_x: Tensor, train_y: Tensor, test_x: Tensor, test_y: Tensor, r
     target_mean = train_y.mean(0)
     gram = train_x.T @ train_x + ridge * torch.eye(train_x.shape[1], dtype=train_x.dtype)
     weights = torch.linalg.solve(gram, train_x.T @ (train_y - target_mean))
-    residual = (test_y - target_mean - test_x @ weights).pow(2).sum(0)
-    return 1 - residual / (test_y - test_y.mean(0)).pow(2).sum(0).clamp(min=1e-12)
+    return r2_score(target_mean + test_x @ weights, test_y)
 
 
-def state_names(episodes: EncodedEpisodes) -> list[str]:
-    """The names of the recorded state's values (``state[i]`` where the dataset names none)."""
-    feature = episodes.reader.dataset.features.get(OBS_ENV_STATE)
+def value_names(episodes: EncodedEpisodes, key: str, default: str) -> list[str]:
+    """The names of a recorded feature's values (``default[i]`` where the dataset names none)."""
+    feature = episodes.reader.dataset.features.get(key)
     if feature is None:
         raise KeyError(
-            f"{episodes.reader.root} has no '{OBS_ENV_STATE}' feature to probe for; build the dataset with "
+            f"{episodes.reader.root} has no '{key}' feature to probe for; build the dataset with "
             "`python -m dataset_builders`"
         )
-    return feature["names"] or [f"state[{i}]" for i in range(feature["shape"][0])]
+    return feature["names"] or [f"{default}[{i}]" for i in range(feature["shape"][0])]
+
+
+def r2_score(prediction: Tensor, target: Tensor) -> Tensor:
+    """R² (K,) of predictions (M, K) of targets (M, K)."""
+    residual = (target - prediction).pow(2).sum(0)
+    return 1 - residual / (target - target.mean(0)).pow(2).sum(0).clamp(min=1e-12)
 
 
 def probe_r2(slots: list[Tensor], states: list[Tensor], held_out: int, ridge: float) -> dict[str, Tensor]:
@@ -64,15 +74,23 @@ def probe_r2(slots: list[Tensor], states: list[Tensor], held_out: int, ridge: fl
 
 
 def slot_probes(
-    episodes: EncodedEpisodes, held_out_fraction: float = HELD_OUT_FRACTION, ridge: float = 1.0
+    episodes: EncodedEpisodes,
+    held_out_fraction: float = HELD_OUT_FRACTION,
+    ridge: float = 1.0,
+    prior: nn.Module | None = None,
 ) -> dict:
-    """`probe_r2` of the recorded state from the tracked slots of encoded episodes, by state value name."""
-    names = state_names(episodes)
+    """`probe_r2` of the recorded state and actions from the tracked slots of encoded episodes, by value
+    name; with a `prior`, its actions' R² on the held-out frames from the tracked and the afresh slots."""
+    action_names = value_names(episodes, ACTION, "action")
+    names = value_names(episodes, OBS_ENV_STATE, "state") + action_names
     held_out = max(1, round(held_out_fraction * episodes.count))
-    slots = [episodes.slots(episode)["tracked"].cpu() for episode in range(episodes.count)]
-    states = [episodes.reader.column(episode, OBS_ENV_STATE) for episode in range(episodes.count)]
-    r2 = probe_r2(slots, states, held_out, ridge)
-    return {
+    slots = [episodes.slots(episode) for episode in range(episodes.count)]
+    values = [
+        torch.cat([episodes.reader.column(episode, key) for key in (OBS_ENV_STATE, ACTION)], 1)
+        for episode in range(episodes.count)
+    ]
+    r2 = probe_r2([episode["tracked"].cpu() for episode in slots], values, held_out, ridge)
+    result = {
         "r2": {
             name: {
                 "all_slots": round(float(r2["all_slots"][k]), 3),
@@ -84,8 +102,21 @@ def slot_probes(
         },
         "fit_episodes": episodes.count - held_out,
         "scored_episodes": held_out,
-        "scored_frames": sum(len(episode) for episode in states[-held_out:]),
+        "scored_frames": sum(len(episode) for episode in values[-held_out:]),
     }
+    if prior is not None:
+        actions = torch.cat(values[-held_out:])[:, -len(action_names) :]
+        scores = {}
+        with torch.no_grad():
+            for kind in ("tracked", "afresh"):
+                predicted = torch.cat([prior(episode[kind]).cpu() for episode in slots[-held_out:]])
+                scores[kind] = r2_score(predicted.double(), actions.double())
+        result["prior_r2"] = {
+            name: {kind: round(float(score[k]), 3) for kind, score in scores.items()}
+            for k, name in enumerate(action_names)
+            if name in result["r2"]
+        }
+    return result
 
 
 def format_result(result: dict) -> str:
@@ -96,6 +127,10 @@ def format_result(result: dict) -> str:
     ]
     for name, r2 in result["r2"].items():
         lines.append(f"{name:<20} {r2['all_slots']:>10.3f} {r2['best_slot']:>10.3f} (slot {r2['slot']})")
+    if "prior_r2" in result:
+        lines.append(f"The prior's actions: {'value':<20} {'tracked':>10} {'afresh':>10}")
+        for name, r2 in result["prior_r2"].items():
+            lines.append(f"{'':<21}{name:<20} {r2['tracked']:>10.3f} {r2['afresh']:>10.3f}")
     return "\n".join(lines)
 
 
@@ -105,8 +140,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--held-out-fraction", type=float, default=HELD_OUT_FRACTION)
     parser.add_argument("--ridge", type=float, default=1.0, help="weight of the ridge penalty")
     args = parser.parse_args(argv)
-    episodes = EncodedEpisodes.from_arguments(args, "Probing slots")
-    result = slot_probes(episodes, args.held_out_fraction, args.ridge)
+    policy = SlotMPCPolicy.from_trained(args.policy_path, ("savi",), "Probing slots", args.device)
+    episodes = EncodedEpisodes.of_policy(policy, args.dataset_root, args.episodes)
+    prior = policy.prior if policy.trained_stages[STAGES.index("policy")] else None
+    result = slot_probes(episodes, args.held_out_fraction, args.ridge, prior)
     print(format_result(result))
     print(json.dumps(result))
 

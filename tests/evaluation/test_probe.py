@@ -1,13 +1,14 @@
-"""Linear probes of the recorded simulator state from slots."""
+"""Linear probes of the recorded simulator state and actions from slots, and the prior's own actions."""
 
 import json
 
 import pytest
 import torch
 
+from lerobot_slotmpc import SlotMPCPolicy
 from lerobot_slotmpc.envs import make_simulator
-from lerobot_slotmpc.evaluation.probe import main, probe_r2, ridge_r2
-from lerobot_slotmpc.evaluation.trajectories import EpisodeReader
+from lerobot_slotmpc.evaluation.probe import main, probe_r2, r2_score, ridge_r2
+from lerobot_slotmpc.evaluation.trajectories import EncodedEpisodes, EpisodeReader
 
 
 def test_ridge_r2_is_near_one_for_a_linear_target_and_near_zero_for_noise():
@@ -38,10 +39,33 @@ def test_cli_probes_the_named_state_of_a_real_eval_split(tiny_checkpoint, metawo
     simulator = make_simulator("metaworld", "button-press-v3")
     assert names == list(simulator.state_names) and "button_x" in names
     simulator.close()
-    main(["--policy-path", str(tiny_checkpoint(4)), "--dataset-root", str(metaworld_eval)])
+    checkpoint = tiny_checkpoint(4)
+    main(["--policy-path", str(checkpoint), "--dataset-root", str(metaworld_eval)])
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert (result["fit_episodes"], result["scored_episodes"]) == (1, 1)
     # the hand moves in every episode; the second object's values are zero in this one-object task
     assert {"hand_x", "hand_y", "hand_z"} <= result["r2"].keys()
     assert not any(name.startswith("object2") for name in result["r2"])
     assert all(value["slot"] in range(4) for value in result["r2"].values())  # the tiny model's 4 slots
+    # the demonstrations move the hand in x, y and z; the prior is scored on the held-out (second) episode
+    assert {"action[0]", "action[1]", "action[2]"} <= result["r2"].keys()
+    assert result["prior_r2"].keys() == {name for name in result["r2"] if name.startswith("action")}
+    policy = SlotMPCPolicy.from_pretrained(checkpoint)
+    slots = EncodedEpisodes.of_policy(policy, metaworld_eval).slots(1)
+    recorded = EpisodeReader(metaworld_eval).actions(1).double()
+    with torch.no_grad():
+        for kind in ("tracked", "afresh"):
+            expected = r2_score(policy.prior(slots[kind]).double(), recorded)
+            assert result["prior_r2"]["action[0]"][kind] == pytest.approx(float(expected[0]), abs=1e-3)
+
+
+def test_a_checkpoint_without_a_trained_prior_reports_only_the_probes(
+    tiny_checkpoint, metaworld_eval, capsys
+):
+    path = tiny_checkpoint(4)
+    policy = SlotMPCPolicy.from_pretrained(path)
+    policy.trained_stages[2] = False
+    policy.save_pretrained(path)
+    main(["--policy-path", str(path), "--dataset-root", str(metaworld_eval)])
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert "prior_r2" not in result and "action[0]" in result["r2"]
