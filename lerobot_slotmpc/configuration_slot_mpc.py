@@ -79,6 +79,10 @@ class SlotMPCConfig(GoalImageConfig):
     # Whiten the prior's input slots by the mean and covariance of its training slots (pooled over slots;
     # recorded in training, saved with the weights; `slot_whitening_eps`), so that the rarely varying
     # directions that hold a small object's position weigh as much as the rest. Off: the paper's raw slots.
+    # cpu profile, button-press-v3, 400 steps (docs/cpu_profile, session 23): training loss 0.040 against
+    # 0.164, held-out action R² y/z 0.76/0.83 against 0.46/0.47 and x 0.07 against 0.00 (evaluation.probe),
+    # but 0/50 validation episodes on slots tracked from the episode's start and 24/50 over the last 4 frames
+    # (slot_tracking_window=4) against the raw prior's 23/50: off in both profiles.
     policy_input_whitening: bool = False
 
     # --- Training clips and losses.
