@@ -11,7 +11,7 @@ from .goal_image import GoalImageConfig
 from .models.blocks import require_choice
 from .models.mask_supervision import MASK_LOSS_AVERAGES, UNMATCHED_OBJECTS
 from .models.savi import SLOT_INITS, TRANSITION_NORMS
-from .models.slot_metric import SLOT_METRICS
+from .models.slot_metric import INPUT_NORMALIZATIONS, SLOT_METRICS
 
 STAGES = ("savi", "dynamics", "policy")
 SCENE_MODELS = ("savi", "autoencoder")
@@ -76,14 +76,16 @@ class SlotMPCConfig(GoalImageConfig):
     policy_heads: int = 4
     policy_head_dim: int = 64
     policy_mlp_dim: int = 1024
-    # Whiten the prior's input slots by the mean and covariance of its training slots (pooled over slots;
-    # recorded in training, saved with the weights; `slot_whitening_eps`), so that the rarely varying
-    # directions that hold a small object's position weigh as much as the rest. Off: the paper's raw slots.
-    # cpu profile, button-press-v3, 400 steps (docs/cpu_profile, session 23): training loss 0.040 against
-    # 0.164, held-out action R² y/z 0.76/0.83 against 0.46/0.47 and x 0.07 against 0.00 (evaluation.probe),
-    # but 0/50 validation episodes on slots tracked from the episode's start and 24/50 over the last 4 frames
-    # (slot_tracking_window=4) against the raw prior's 23/50: off in both profiles.
-    policy_input_whitening: bool = False
+    # How the prior normalises its input slots, by statistics of its training slots (recorded in training,
+    # saved with the weights; `slot_whitening_eps`): "none" (the paper's raw slots); "whitened", by their
+    # mean and covariance pooled over slots; "per_slot", each slot index by its own mean and standard
+    # deviation (SAVi's learned initialisations keep each kind of object in its slot), so that what varies
+    # within a slot, such as a small object's position, is not swamped by the differences between slots.
+    # cpu profile, button-press-v3 (docs/cpu_profile, session 23): "whitened" at 400 steps: training loss
+    # 0.040 against 0.164, held-out action R² y/z 0.76/0.83 against 0.46/0.47 but x 0.07 against 0.00
+    # (evaluation.probe), 0/50 validation episodes on slots tracked from the episode's start and 24/50 over
+    # the last 4 frames (slot_tracking_window=4) against the raw prior's 23/50.
+    policy_input_normalization: str = "none"
 
     # --- Training clips and losses.
     savi_frames: int = 8
@@ -199,6 +201,7 @@ class SlotMPCConfig(GoalImageConfig):
                 ("savi_mask_loss_average", self.savi_mask_loss_average, MASK_LOSS_AVERAGES),
                 ("slot_loss_metric", self.slot_loss_metric, SLOT_METRICS),
                 ("cost_metric", self.cost_metric, SLOT_METRICS),
+                ("policy_input_normalization", self.policy_input_normalization, INPUT_NORMALIZATIONS),
             ):
                 require_choice(name, value, choices)
             self._check_counts()

@@ -14,6 +14,7 @@ from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .goal_image import GoalPicture, observed_images, timed_first_action
 from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
 from .models.mask_supervision import group_object_ids, matched_mask_nll
+from .models.slot_metric import SlotStandardization, SlotWhitening
 from .planning import Planner, decode_predicted_latents
 
 # Appended to the model card LeRobot writes when a checkpoint is pushed to the Hub.
@@ -89,6 +90,16 @@ def transformer_sizes(config: SlotMPCConfig, prefix: str) -> dict[str, int]:
     return {arg: getattr(config, f"{prefix}_{field}") for arg, field in TRANSFORMER_FIELDS.items()}
 
 
+def prior_input_normalization(config: SlotMPCConfig, scene: SceneModel) -> nn.Module | None:
+    """The module that normalises the prior's input slots, as `config.policy_input_normalization` says."""
+    eps = config.slot_whitening_eps
+    return {
+        "none": lambda: None,
+        "whitened": lambda: SlotWhitening(scene.slot_dim, eps),
+        "per_slot": lambda: SlotStandardization(scene.num_slots, scene.slot_dim, eps),
+    }[config.policy_input_normalization]()
+
+
 def track_episode(scene: SceneModel, frames: Tensor, config: SlotMPCConfig) -> Tensor:
     """Slots (B, T, N, D) of episodes' frames (B, T, 3, S, S) tracked as `select_action` tracks them: with
     config.slot_tracking_window 0, the first frame parsed 1 + config.slot_burn_in times, then each frame from
@@ -139,8 +150,10 @@ class SlotMPCPolicy(PreTrainedPolicy):
         self.dynamics = ActionConditionedPredictor(
             **io, **transformer_sizes(config, "predictor"), zero_init_head=config.predictor_zero_init_head
         )
-        whitening_eps = config.slot_whitening_eps if config.policy_input_whitening else None
-        self.prior = SlotPolicy(**io, **transformer_sizes(config, "policy"), whitening_eps=whitening_eps)
+        normalization = prior_input_normalization(config, self.scene)
+        self.prior = SlotPolicy(
+            **io, **transformer_sizes(config, "policy"), input_normalization=normalization
+        )
         # One flag per stage, saved with the weights: which modules have been trained so far.
         self.register_buffer("trained_stages", torch.zeros(len(STAGES), dtype=torch.bool))
         for module in self._modules_of_other_stages():
@@ -216,8 +229,8 @@ class SlotMPCPolicy(PreTrainedPolicy):
             valid = valid & ~batch[f"{ACTION}_is_pad"]
         if stage == "dynamics":
             return self._dynamics_loss(slots, actions, frames, valid)
-        if self.training and self.prior.input_whitening is not None:
-            self.prior.input_whitening.observe(slots[valid])
+        if self.training and self.prior.input_normalization is not None:
+            self.prior.input_normalization.observe(slots[valid])
         loss = masked_mse(self.prior(slots), actions, valid)
         return loss, {"action_loss": loss.item()}
 
@@ -345,13 +358,14 @@ class SlotMPCPolicy(PreTrainedPolicy):
                 )
 
     def _require_prior_statistics(self) -> None:
-        """A clear error for a prior set to whiten its input slots that never observed any."""
-        whitening = self.prior.input_whitening
-        if whitening is not None and not whitening.measured:
+        """A clear error for a prior set to normalise its input slots that never observed any."""
+        normalization = self.prior.input_normalization
+        if normalization is not None and not normalization.measured:
+            choice = self.config.policy_input_normalization
             raise RuntimeError(
-                "policy_input_whitening is on, but this checkpoint's prior has no statistics of its input "
-                "slots (it was trained without the option): drop --policy.policy_input_whitening=true, or "
-                "train the policy stage with it."
+                f"policy_input_normalization is '{choice}', but this checkpoint's prior has no statistics of its "
+                f"input slots (it was trained without them): drop --policy.policy_input_normalization={choice}, "
+                "or train the policy stage with it."
             )
 
     @torch.no_grad()

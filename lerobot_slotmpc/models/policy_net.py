@@ -4,16 +4,15 @@ import torch
 from torch import Tensor, nn
 
 from .blocks import TransformerEncoder
-from .slot_metric import SlotWhitening
 
 
 class SlotPolicy(nn.Module):
     """Regresses an action from the slots of one time step.
 
     The slots and a learned [ACT] token attend to each other; the [ACT] token's output is mapped to the
-    action. No positional code is used, so the action does not depend on the order of the slots. With
-    `whitening_eps` set, the slots are first whitened by the statistics of the training slots
-    (`input_whitening`, observed by the training loop; `eps` as in `whitening_matrix`).
+    action. No positional code is used, so the action does not depend on the order of the slots. An
+    `input_normalization` module (slot_metric's SlotWhitening or SlotStandardization, whose statistics the
+    training loop observes) maps the slots first.
     """
 
     def __init__(
@@ -26,10 +25,10 @@ class SlotPolicy(nn.Module):
         num_heads: int = 4,
         head_dim: int = 64,
         mlp_dim: int = 1024,
-        whitening_eps: float | None = None,
+        input_normalization: nn.Module | None = None,
     ):
         super().__init__()
-        self.input_whitening = None if whitening_eps is None else SlotWhitening(slot_dim, whitening_eps)
+        self.input_normalization = input_normalization
         self.act_token = nn.Parameter(torch.zeros(token_dim))
         self.slot_proj = nn.Sequential(nn.LayerNorm(slot_dim), nn.Linear(slot_dim, token_dim))
         self.transformer = TransformerEncoder(token_dim, num_layers, num_heads, head_dim, mlp_dim)
@@ -38,8 +37,8 @@ class SlotPolicy(nn.Module):
     def forward(self, slots: Tensor) -> Tensor:
         """Slots (..., N, D) -> action (..., A), in the slots' dtype (computed in the weights' dtype)."""
         lead, (n, d) = slots.shape[:-2], slots.shape[-2:]
-        if self.input_whitening is not None:
-            slots = self.input_whitening(slots)
+        if self.input_normalization is not None:
+            slots = self.input_normalization(slots)
         tokens = self.slot_proj(slots.reshape(-1, n, d).to(self.act_token.dtype))
         act = self.act_token.expand(tokens.shape[0], 1, -1)
         out = self.transformer(torch.cat([act, tokens], dim=1))[:, 0]

@@ -1,9 +1,9 @@
-"""The slot-change metric and the slot whitening: their running statistics, and the whitening they define."""
+"""The slot-change metric and the slots' normalisations: their running statistics, and what they define."""
 
 import pytest
 import torch
 
-from lerobot_slotmpc.models.slot_metric import SlotChangeMetric, SlotWhitening
+from lerobot_slotmpc.models.slot_metric import SlotChangeMetric, SlotStandardization, SlotWhitening
 
 
 def test_the_running_second_moment_pools_equal_batches():
@@ -42,3 +42,15 @@ def test_slot_whitening_centres_and_whitens_the_slots_it_observed():
     torch.testing.assert_close(whitened.mean(0), torch.zeros(4), atol=1e-3, rtol=0)
     torch.testing.assert_close(whitened.T @ whitened / len(whitened), torch.eye(4), atol=0.02, rtol=0)
     assert whitening.batches == 6
+
+
+def test_slot_standardization_brings_each_slot_to_its_own_mean_and_scale():
+    # slot 0 varies a lot around 5, slot 1 little around -3: pooled statistics would hide slot 1's changes
+    slots = torch.randn(4, 300, 2, 3) * torch.tensor([[2.0], [0.01]]) + torch.tensor([[5.0], [-3.0]])
+    standardization = SlotStandardization(2, 3, eps=1e-9)
+    torch.testing.assert_close(standardization(slots[0]), slots[0])  # the identity until it has seen a batch
+    for batch in slots:
+        standardization.observe(batch)
+    standardized = standardization(slots.reshape(-1, 2, 3))
+    torch.testing.assert_close(standardized.mean(0), torch.zeros(2, 3), atol=1e-3, rtol=0)
+    torch.testing.assert_close(standardized.std(0, correction=0), torch.ones(2, 3), atol=1e-3, rtol=0)

@@ -3,6 +3,7 @@
 import pytest
 import torch
 
+from lerobot_slotmpc.config_errors import ConfigError
 from lerobot_slotmpc.models.slot_metric import whitening_matrix
 
 from .helpers import random_observation, trained_policy
@@ -28,19 +29,32 @@ def test_dynamics_training_records_slot_changes_and_can_measure_its_loss_in_thei
     assert metric.batches == 1  # evaluation does not record
 
 
-def test_a_prior_with_input_whitening_records_its_training_slots_and_reads_them_whitened():
-    policy = trained_policy(stage="policy", policy_input_whitening=True).train()
-    whitening = policy.prior.input_whitening
+@pytest.mark.parametrize("normalization", ["whitened", "per_slot"])
+def test_a_prior_with_input_normalization_records_its_training_slots_and_reads_them_normalised(normalization):
+    policy = trained_policy(stage="policy", policy_input_normalization=normalization).train()
+    module = policy.prior.input_normalization
     batch = training_batch(policy.config)
     with torch.no_grad():
-        slots = policy.scene.encode_video(batch["observation.image"]).flatten(0, 2)
+        slots = policy.scene.encode_video(batch["observation.image"]).flatten(0, 1)  # (M, N, D)
     policy(batch)
-    assert whitening.batches == 1
-    torch.testing.assert_close(whitening.mean, slots.mean(0))
-    expected = whitening_matrix(torch.cov(slots.T, correction=0), policy.config.slot_whitening_eps)
-    torch.testing.assert_close(whitening.matrix, expected, atol=1e-4, rtol=1e-4)
+    assert module.batches == 1
+    eps = policy.config.slot_whitening_eps
+    if normalization == "whitened":
+        pooled = slots.flatten(0, 1)
+        torch.testing.assert_close(module.mean, pooled.mean(0))
+        expected = whitening_matrix(torch.cov(pooled.T, correction=0), eps)
+        torch.testing.assert_close(module.matrix, expected, atol=1e-4, rtol=1e-4)
+    else:
+        variance = slots.var(0, correction=0)
+        torch.testing.assert_close(module.mean, slots.mean(0))
+        torch.testing.assert_close(module.scale, (variance + eps * variance.mean()).rsqrt())
     policy.eval()(batch)
-    assert whitening.batches == 1  # evaluation does not record
-    policy.prior.input_whitening = type(whitening)(whitening.mean.numel(), eps=0.01)  # as never trained
-    with pytest.raises(RuntimeError, match="drop --policy.policy_input_whitening=true"):
+    assert module.batches == 1  # evaluation does not record
+    module.batches.zero_()  # as a prior trained without the option
+    with pytest.raises(RuntimeError, match=f"drop --policy.policy_input_normalization={normalization}"):
         policy.select_action(random_observation())
+
+
+def test_an_unknown_input_normalization_names_the_choices():
+    with pytest.raises(ConfigError, match="per_slot"):
+        trained_policy(policy_input_normalization="batch")
