@@ -84,7 +84,8 @@ class SlotMPCConfig(GoalImageConfig):
     # cpu profile, button-press-v3 (docs/cpu_profile, session 23): "whitened" at 400 steps: training loss
     # 0.040 against 0.164, held-out action R² y/z 0.76/0.83 against 0.46/0.47 but x 0.07 against 0.00
     # (evaluation.probe), 0/50 validation episodes on slots tracked from the episode's start and 24/50 over
-    # the last 4 frames (slot_tracking_window=4) against the raw prior's 23/50.
+    # the last 4 frames (slot_tracking_window=4) against the raw prior's 23/50; "per_slot", 400 / 1200 steps:
+    # x R² 0.17 afresh, 0/50 and 24/50 alike. Off in both profiles: no prior yet acts on the button's x.
     policy_input_normalization: str = "none"
 
     # --- Training clips and losses.
