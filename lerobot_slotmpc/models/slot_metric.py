@@ -47,30 +47,19 @@ class SlotChangeMetric(nn.Module):
         return whitening_matrix(self.second_moment, eps)
 
 
-def combine(mean: Tensor, spread: Tensor, batch_mean: Tensor, batch_spread: Tensor, batches: int, outer):
-    """Update running `mean` and `spread` (a covariance, or variances) in place with the `batches`-th batch's
-    own, every batch weighing alike; `outer(shift, shift)` is the spread of the batch means' shift."""
-    shift = batch_mean - mean
-    spread += (batch_spread - spread) / batches + (batches - 1) / batches**2 * outer(shift, shift)
-    mean += shift / batches
+class RunningSlotStatistics(nn.Module):
+    """Running mean and spread of slots over training batches, every batch weighing alike. Each batch's own
+    centred spread is combined with the spread of the batch means, so that small variances around a large
+    mean keep their precision. Subclasses define the spread (`_spread` of centred rows) and the transform,
+    which they keep up to date as buffers (`_refresh`): applying it is nothing data-dependent, even inside a
+    compiled planning pass, and before any batch it is the identity."""
 
-
-class SlotWhitening(nn.Module):
-    """Slots minus their running mean, in units of their running covariance (pooled over slots).
-
-    Every observed batch weighs alike; the covariance is combined from each batch's own centred covariance
-    and mean, so that directions of small variance around a large mean keep their precision. The whitening
-    is kept up to date as a buffer, so applying it is one matrix product (nothing data-dependent inside a
-    compiled planning pass); before any batch it is the identity.
-    """
-
-    def __init__(self, slot_dim: int, eps: float):
+    def __init__(self, mean_shape: tuple[int, ...], spread_shape: tuple[int, ...], eps: float):
         super().__init__()
         self.eps = eps
-        self.register_buffer("mean", torch.zeros(slot_dim))
-        self.register_buffer("covariance", torch.zeros(slot_dim, slot_dim))
+        self.register_buffer("mean", torch.zeros(mean_shape))
+        self.register_buffer("spread", torch.zeros(spread_shape))
         self.register_buffer("batches", torch.zeros((), dtype=torch.long))
-        self.register_buffer("matrix", torch.eye(slot_dim))
 
     @property
     def measured(self) -> bool:
@@ -78,64 +67,62 @@ class SlotWhitening(nn.Module):
 
     @torch.no_grad()
     def observe(self, slots: Tensor) -> None:
-        """Add one batch of slots (..., D)."""
-        x = slots.reshape(-1, slots.shape[-1]).float()
+        """Add one batch of slots (..., *mean_shape)."""
+        x = slots.reshape(-1, *self.mean.shape).float()
         if not len(x):
             return
         self.batches += 1
-        centred = x - x.mean(0)
-        combine(
-            self.mean,
-            self.covariance,
-            x.mean(0),
-            centred.T @ centred / len(x),
-            self.batches.item(),
-            torch.outer,
-        )
-        self.matrix.copy_(whitening_matrix(self.covariance, self.eps))
+        n, batch_mean = self.batches.item(), x.mean(0)
+        shift = batch_mean - self.mean
+        self.spread += (self._spread(x - batch_mean) - self.spread) / n
+        self.spread += (n - 1) / n**2 * self._spread(shift[None])
+        self.mean += shift / n
+        self._refresh()
+
+    def _spread(self, centred: Tensor) -> Tensor:
+        raise NotImplementedError
+
+    def _refresh(self) -> None:
+        raise NotImplementedError
+
+
+class SlotWhitening(RunningSlotStatistics):
+    """Slots minus their running mean, in units of their running covariance (`spread`, D x D), pooled over
+    slots."""
+
+    def __init__(self, slot_dim: int, eps: float):
+        super().__init__((slot_dim,), (slot_dim, slot_dim), eps)
+        self.register_buffer("matrix", torch.eye(slot_dim))
+
+    def _spread(self, centred: Tensor) -> Tensor:
+        return centred.T @ centred / len(centred)
+
+    def _refresh(self) -> None:
+        self.matrix.copy_(whitening_matrix(self.spread, self.eps))
 
     def forward(self, slots: Tensor) -> Tensor:
         return (slots - self.mean.to(slots.dtype)) @ self.matrix.to(slots.dtype)
 
 
-class SlotStandardization(nn.Module):
-    """Each slot index's values minus their running mean, over their running standard deviation.
+class SlotStandardization(RunningSlotStatistics):
+    """Each slot index's values minus their running mean, over their running standard deviation (`spread`:
+    the variances, N x D).
 
     With learned slot initialisations SAVi keeps each kind of object in the same slot from episode to
     episode, so a slot's own statistics bring out what varies within it (a small object's position) that
     the differences between slots would swamp in pooled ones. `eps` times the mean variance is added to
-    every variance. Kept up to date as a buffer, as SlotWhitening; before any batch it is the identity.
+    every variance.
     """
 
     def __init__(self, num_slots: int, slot_dim: int, eps: float):
-        super().__init__()
-        self.eps = eps
-        self.register_buffer("mean", torch.zeros(num_slots, slot_dim))
-        self.register_buffer("variance", torch.zeros(num_slots, slot_dim))
-        self.register_buffer("batches", torch.zeros((), dtype=torch.long))
+        super().__init__((num_slots, slot_dim), (num_slots, slot_dim), eps)
         self.register_buffer("scale", torch.ones(num_slots, slot_dim))
 
-    @property
-    def measured(self) -> bool:
-        return bool(self.batches > 0)
+    def _spread(self, centred: Tensor) -> Tensor:
+        return centred.pow(2).mean(0)
 
-    @torch.no_grad()
-    def observe(self, slots: Tensor) -> None:
-        """Add one batch of slots (..., N, D)."""
-        x = slots.reshape(-1, *slots.shape[-2:]).float()
-        if not len(x):
-            return
-        self.batches += 1
-        batch_mean = x.mean(0)
-        combine(
-            self.mean,
-            self.variance,
-            batch_mean,
-            (x - batch_mean).pow(2).mean(0),
-            self.batches.item(),
-            torch.mul,
-        )
-        self.scale.copy_((self.variance + self.eps * self.variance.mean()).rsqrt())
+    def _refresh(self) -> None:
+        self.scale.copy_((self.spread + self.eps * self.spread.mean()).rsqrt())
 
     def forward(self, slots: Tensor) -> Tensor:
         return (slots - self.mean.to(slots.dtype)) * self.scale.to(slots.dtype)
