@@ -1,5 +1,6 @@
 """Loading a checkpoint's weights into a policy, with a one-line reason and fix when they cannot be used:
-an unreadable weights file, or weights of other shapes (another action size, other model sizes)."""
+an unreadable weights file, weights of other shapes (another action size, other model sizes), or weights the
+model has no place for (an override that drops a trained module)."""
 
 import json
 import logging
@@ -39,6 +40,13 @@ def load_checkpoint(
     mismatched = mismatched_shapes(model, weights)
     if mismatched:
         raise shape_mismatch_error(model, model.config, model_file, weights, mismatched)
+    unused = sorted(set(weights) - set(model.state_dict()))
+    if unused:
+        raise ValueError(
+            f"The checkpoint {Path(model_file).parent} has weights this model has no place for ({len(unused)}, "
+            f"e.g. {unused[0]}): it was trained with settings that this run's --policy.* overrides change (such "
+            "as an input normalisation turned off). Drop those overrides when loading it."
+        )
     missing, unexpected = model.load_state_dict(weights, strict=strict)
     log_model_loading_keys(missing, unexpected)
     return model

@@ -1,8 +1,11 @@
 """Statistics of their training slots that cOCVP and the prior record, and the whitening they define."""
 
+from dataclasses import replace
+
 import pytest
 import torch
 
+from lerobot_slotmpc import SlotMPCPolicy
 from lerobot_slotmpc.config_errors import ConfigError
 from lerobot_slotmpc.models.slot_metric import whitening_matrix
 
@@ -53,6 +56,16 @@ def test_a_prior_with_input_normalization_records_its_training_slots_and_reads_t
     module.batches.zero_()  # as a prior trained without the option
     with pytest.raises(RuntimeError, match=f"drop --policy.policy_input_normalization={normalization}"):
         policy.select_action(random_observation())
+
+
+def test_a_normalised_prior_loaded_without_its_normalization_names_the_override(tmp_path):
+    policy = trained_policy(stage="policy", policy_input_normalization="per_slot")
+    policy.save_pretrained(tmp_path)
+    config = replace(policy.config, policy_input_normalization="none")
+    with pytest.raises(
+        ValueError, match=r"no place for \(4, e\.g\. prior\.input_normalization\..*Drop those"
+    ):
+        SlotMPCPolicy.from_pretrained(tmp_path, config=config)
 
 
 def test_an_unknown_input_normalization_names_the_choices():
