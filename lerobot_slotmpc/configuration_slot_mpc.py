@@ -81,11 +81,10 @@ class SlotMPCConfig(GoalImageConfig):
     # mean and covariance pooled over slots; "per_slot", each slot index by its own mean and standard
     # deviation (SAVi's learned initialisations keep each kind of object in its slot), so that what varies
     # within a slot, such as a small object's position, is not swamped by the differences between slots.
-    # cpu profile, button-press-v3 (docs/cpu_profile, session 23): "whitened" at 400 steps: training loss
-    # 0.040 against 0.164, held-out action R² y/z 0.76/0.83 against 0.46/0.47 but x 0.07 against 0.00
-    # (evaluation.probe), 0/50 validation episodes on slots tracked from the episode's start and 24/50 over
-    # the last 4 frames (slot_tracking_window=4) against the raw prior's 23/50; "per_slot", 400 / 1200 steps:
-    # x R² 0.17 afresh, 0/50 and 24/50 alike. Off in both profiles: no prior yet acts on the button's x.
+    # cpu profile, button-press-v3 (docs/cpu_profile, sessions 23-24), prior alone on 50 validation episodes
+    # against the raw prior's 23: on 4-frame clips, "whitened" or "per_slot" gave 0 on slots tracked from
+    # the episode's start and 24 over the last 4 frames; on single frames parsed afresh (policy_frames=1,
+    # slot_tracking_window=1), "per_slot" 29 (without it 22). That profile's prior uses "per_slot".
     policy_input_normalization: str = "none"
 
     # --- Training clips and losses.
@@ -140,8 +139,10 @@ class SlotMPCConfig(GoalImageConfig):
     # that they are the slots cOCVP and the prior train on (k = slot_burn_in + 1: a clip's seed slots). On the
     # cpu profile's button-press model, k = 9 cut the prior's action error on validation demonstrations from
     # 1.52 to 0.22 (mean squared) and left success on 20 validation episodes as it was (prior 7/20 against
-    # 6/20, gradient MPC 6/20 against 7/20), so the profiles keep 0. It costs k frame encodings a step (paper
-    # sizes, one thread, 2-core AMD EPYC: gradient MPC 369 -> 535 ms, the prior alone 26 -> 194 ms).
+    # 6/20, gradient MPC 6/20 against 7/20). It costs k frame encodings a step (paper sizes, one thread,
+    # 2-core AMD EPYC: gradient MPC 369 -> 535 ms, the prior alone 26 -> 194 ms). k = 1 parses every frame
+    # on its own, as a prior trained with policy_frames=1 saw them (button-press's cpu profile uses it:
+    # 29/50 validation episodes against 23/50, docs/cpu_profile); the other profiles keep 0.
     slot_tracking_window: int = 0
     # How select_action parses the goal image: 0, on its own once per episode (the paper's); k > 0, fed k
     # times to SAVi's tracker from the current slots at every step, so that goal slots and predicted slots

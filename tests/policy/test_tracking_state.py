@@ -82,6 +82,19 @@ def test_a_tracking_window_parses_each_step_from_its_last_frames_as_training_cli
     torch.testing.assert_close(policy._slots, policy.scene.track_still(frames[:, 3], window))  # a new episode
 
 
+def test_a_window_of_one_parses_every_frame_on_its_own_as_the_prior_learns_from_one_frame_samples():
+    policy = trained_policy(planner="none", slot_tracking_window=1, policy_frames=1, stage="policy")
+    for seed in (0, 1):
+        observation = random_observation(seed=seed)
+        policy.select_action(observation)
+        torch.testing.assert_close(policy._slots, policy.scene.encode_frame(observation["observation.image"]))
+    batch = training_batch(policy.config)  # policy_frames=1: one frame a sample
+    loss, _ = policy(batch)
+    with torch.no_grad():
+        actions = policy.prior(policy.scene.encode_frame(batch["observation.image"][:, 0]))
+    assert loss.item() == pytest.approx((actions - batch["action"][:, 0]).pow(2).mean().item(), rel=1e-5)
+
+
 def test_goal_tracked_from_the_current_slots_every_step():
     policy = trained_policy(planner="none", goal_tracking_steps=3)
     observation = random_observation()

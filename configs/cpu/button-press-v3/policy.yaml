@@ -9,7 +9,16 @@ policy:
   # Priors on the profile's SAVi, 400 steps, 50 evaluation episodes (docs/cpu_profile/levers): 25, 22, 22
   # against 15, 0, 0 with 8 earlier frames tracked (seeds 1000, 2, 3), in half the training time.
   slot_burn_in: 0
-batch_size: 32
+  # The prior reads the slots of each frame parsed on its own: it learns from single frames (128 a batch,
+  # the frames of 32 clips of 4), each slot index standardised by its training slots' statistics, and
+  # select_action parses every frame afresh (a window of 1). Validation split, prior alone, 400 steps
+  # (docs/cpu_profile, session 24): 29/50 against 23/50 for 4-frame clips read as tracked from the episode's
+  # start (p = 0.39); the same without the standardisation 22/50. Its first x action follows the button's x
+  # (correlation 0.75), where the clip-trained prior's is the same in every episode.
+  policy_frames: 1
+  policy_input_normalization: per_slot
+  slot_tracking_window: 1
+batch_size: 128
 num_workers: 2
 steps: 2000
 save_freq: 1000
