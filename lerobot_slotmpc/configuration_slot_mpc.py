@@ -16,6 +16,8 @@ from .models.slot_metric import INPUT_NORMALIZATIONS, SLOT_METRICS
 STAGES = ("savi", "dynamics", "policy")
 SCENE_MODELS = ("savi", "autoencoder")
 PLANNERS = ("gradient", "mppi", "none")
+# A frame offset past any episode's end: LeRobot clamps it to the episode's last frame (the prior's goal).
+EPISODE_END = 100_000
 PLAN_INITS = ("policy", "zeros")
 OBJECTIVES = ("slot_l2", "slot_cosine", "mask_l2", "mask_iou")
 PLANNING_DTYPES = ("float32", "bfloat16")
@@ -86,6 +88,10 @@ class SlotMPCConfig(GoalImageConfig):
     # the episode's start and 24 over the last 4 frames; on single frames parsed afresh (policy_frames=1,
     # slot_tracking_window=1), "per_slot" 29 (without it 22). That profile's prior uses "per_slot".
     policy_input_normalization: str = "none"
+    # The prior also reads the goal image's slots (parsed as `goal_tracking_steps` says, from the current
+    # slots), learning from each demonstration frame with its episode's last frame as the goal, the goal an
+    # evaluation episode shows. Off: the paper's prior, which sees the current slots only.
+    policy_goal_conditioned: bool = False
 
     # --- Training clips and losses.
     savi_frames: int = 8
@@ -247,8 +253,10 @@ class SlotMPCConfig(GoalImageConfig):
     def observation_delta_indices(self) -> list[int]:
         if self.stage == "savi":
             return list(range(self.savi_frames))
-        frames = self.dynamics_horizon + 1 if self.stage == "dynamics" else self.policy_frames
-        return list(range(-self.slot_burn_in, frames))
+        if self.stage == "dynamics":
+            return list(range(-self.slot_burn_in, self.dynamics_horizon + 1))
+        clip = list(range(-self.slot_burn_in, self.policy_frames))
+        return clip + [EPISODE_END] if self.policy_goal_conditioned else clip
 
     @property
     def action_delta_indices(self) -> list[int] | None:
@@ -257,8 +265,9 @@ class SlotMPCConfig(GoalImageConfig):
 
     @property
     def drop_n_last_frames(self) -> int:
-        """Start no training window so late in an episode that it would run past the episode's end."""
-        return len(self.observation_delta_indices) - 1
+        """Start no training window so late in an episode that it would run past the episode's end (the goal
+        frame of a goal-conditioned prior is the episode's end by construction)."""
+        return len([i for i in self.observation_delta_indices if i != EPISODE_END]) - 1
 
     def get_optimizer_preset(self) -> AdamConfig:
         if self.stage == "policy":

@@ -152,7 +152,10 @@ class SlotMPCPolicy(PreTrainedPolicy):
         )
         normalization = prior_input_normalization(config, self.scene)
         self.prior = SlotPolicy(
-            **io, **transformer_sizes(config, "policy"), input_normalization=normalization
+            **io,
+            **transformer_sizes(config, "policy"),
+            input_normalization=normalization,
+            goal_conditioned=config.policy_goal_conditioned,
         )
         # One flag per stage, saved with the weights: which modules have been trained so far.
         self.register_buffer("trained_stages", torch.zeros(len(STAGES), dtype=torch.bool))
@@ -213,6 +216,9 @@ class SlotMPCPolicy(PreTrainedPolicy):
             self._prerequisites_checked = True
         frames = batch[self.config.image_key]
         pad = batch.get(f"{self.config.image_key}_is_pad")
+        goal = None
+        if stage == "policy" and self.config.policy_goal_conditioned:  # the episode's last frame comes last
+            frames, goal, pad = frames[:, :-1], frames[:, -1], None if pad is None else pad[:, :-1]
         valid = torch.ones(frames.shape[:2], dtype=torch.bool, device=frames.device) if pad is None else ~pad
         if stage == "savi":
             return self._savi_loss(batch, frames, valid)
@@ -231,8 +237,16 @@ class SlotMPCPolicy(PreTrainedPolicy):
             return self._dynamics_loss(slots, actions, frames, valid)
         if self.training and self.prior.input_normalization is not None:
             self.prior.input_normalization.observe(slots[valid])
-        loss = masked_mse(self.prior(slots), actions, valid)
+        goal_slots = None if goal is None else self._goal_slots_of_clip(goal, slots)
+        loss = masked_mse(self.prior(slots, goal_slots), actions, valid)
         return loss, {"action_loss": loss.item()}
+
+    @torch.no_grad()
+    def _goal_slots_of_clip(self, goal: Tensor, slots: Tensor) -> Tensor:
+        """The goal image's (B, 3, S, S) slots for each step of a clip's slots (B, T, N, D), parsed from each
+        step's slots as select_action parses them."""
+        steps = self.config.goal_tracking_steps
+        return torch.stack([parse_goal(self.scene, goal, step, steps) for step in slots.unbind(1)], dim=1)
 
     def _savi_loss(self, batch, frames, valid) -> tuple[Tensor, dict[str, float]]:
         """Reconstruction of the clip, plus the weakly supervised mask losses that are switched on."""

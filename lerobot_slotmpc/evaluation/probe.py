@@ -109,7 +109,7 @@ def slot_probes(
         scores = {}
         with torch.no_grad():
             for kind in ("tracked", "afresh"):
-                predicted = torch.cat([prior(episode[kind]).cpu() for episode in slots[-held_out:]])
+                predicted = torch.cat([prior_actions(prior, episode[kind]) for episode in slots[-held_out:]])
                 scores[kind] = r2_score(predicted.double(), actions.double())
         result["prior_r2"] = {
             name: {kind: round(float(score[k]), 3) for kind, score in scores.items()}
@@ -117,6 +117,12 @@ def slot_probes(
             if name in result["r2"]
         }
     return result
+
+
+def prior_actions(prior: nn.Module, slots: Tensor) -> Tensor:
+    """The prior's actions (T, A) for an episode's slots (T, N, D); a goal-conditioned prior reads the slots
+    of the episode's last frame as its goal."""
+    return prior(slots, slots[-1:].expand_as(slots)).cpu()
 
 
 def format_result(result: dict) -> str:

@@ -18,16 +18,21 @@ class InitialPlan(NamedTuple):
 
 
 def initial_plan(
-    passes: PlanningPasses, cost: Callable[[Tensor], Tensor], slots: Tensor, horizon: int, action_dim: int
+    passes: PlanningPasses,
+    cost: Callable[[Tensor], Tensor],
+    slots: Tensor,
+    goal_slots: Tensor,
+    horizon: int,
+    action_dim: int,
 ) -> InitialPlan:
-    """Roll the initial action source out from `slots` (B, N, D) for `horizon` steps; cost the last slots
-    and differentiate with respect to the actions.
+    """Roll the initial action source out from `slots` (B, N, D) toward `goal_slots` for `horizon` steps;
+    cost the last slots and differentiate with respect to the actions.
 
     `cost` maps the last predicted slots (B, 1, N, D) to (B, 1). The B problems are independent, so their
     costs are summed for one backward pass. Call in grad mode on tensors that are not inference tensors.
     """
     offsets = slots.new_zeros(slots.shape[0], horizon, action_dim, requires_grad=True)
-    actions, last = passes.prior(slots, offsets)
+    actions, last = passes.prior(slots, goal_slots, offsets)
     costs = cost(last[:, None])[:, 0]
     (grad,) = torch.autograd.grad(costs.sum(), offsets)
     return InitialPlan(actions.detach(), costs.detach(), grad)
@@ -69,6 +74,7 @@ def gradient_mpc(
     passes: PlanningPasses,
     cost: Callable[[Tensor], Tensor],
     slots: Tensor,
+    goal_slots: Tensor,
     *,
     horizon: int,
     action_dim: int,
@@ -77,7 +83,8 @@ def gradient_mpc(
     optimizer: str,
     clip: Callable[[Tensor], Tensor],
 ) -> Tensor:
-    """Optimise the plan of the initial action source rolled out from `slots` (B, N, D): actions (B, H, A).
+    """Optimise the plan of the initial action source rolled out from `slots` (B, N, D) toward `goal_slots`
+    (B, N, D), whose distance `cost` measures: actions (B, H, A).
 
     That rollout (`initial_plan`) is also the first forward pass; each further iteration rolls the updated
     plan out again. Gradients are taken with respect to the actions only. Call in grad mode on tensors that
@@ -89,7 +96,7 @@ def gradient_mpc(
         (grad,) = torch.autograd.grad(cost(passes.last_slots(slots, actions)[:, None]).sum(), actions)
         return grad
 
-    start = initial_plan(passes, cost, slots, horizon, action_dim)
+    start = initial_plan(passes, cost, slots, goal_slots, horizon, action_dim)
     return descend(
         start.actions,
         start.grad,

@@ -19,16 +19,19 @@ from torch import Tensor
 from ..models import ActionConditionedPredictor
 from .rollout import rollout_feedback
 
-Rollout = Callable[[Tensor, Tensor], tuple[Tensor, Tensor]]  # (slots, per-step inputs) -> (actions, last)
+# (slots, goal slots, per-step inputs) -> (actions, last slots)
+Rollout = Callable[[Tensor, Tensor, Tensor], tuple[Tensor, Tensor]]
 
 
 class PlanningPasses(NamedTuple):
     """The planners' rollouts from slots (B, N, D) over H steps."""
 
-    # (slots, offsets (B, H, A)) -> (actions, last slots): the initial action source rolled out, each action
-    # plus its offset; differentiable with respect to the offsets, hence to the plan (gradient MPC).
+    # (slots, goal slots, offsets (B, H, A)) -> (actions, last slots): the initial action source rolled out
+    # toward the goal slots (B, N, D), each action plus its offset; differentiable with respect to the
+    # offsets, hence to the plan (gradient MPC).
     prior: Rollout
-    # (slots, noise (B, H, A)) -> (actions, last slots): the same with each action clip(a + noise) (MPPI).
+    # (slots, goal slots, noise (B, H, A)) -> (actions, last slots): the same with each action
+    # clip(a + noise) (MPPI).
     noisy_prior: Rollout
     # (slots, actions (B, H, A)) -> last slots (B, N, D): the dynamics under a given plan.
     last_slots: Callable[[Tensor, Tensor], Tensor]
@@ -36,28 +39,32 @@ class PlanningPasses(NamedTuple):
 
 def planning_passes(
     dynamics: ActionConditionedPredictor,
-    initial_action: Callable[[Tensor], Tensor],
+    initial_action: Callable[[Tensor, Tensor], Tensor],
     clip: Callable[[Tensor], Tensor],
     *,
     compile: bool,
 ) -> PlanningPasses:
-    """The passes of `dynamics` with the action source `initial_action` (slots -> (B, A), within bounds).
+    """The passes of `dynamics` with the action source `initial_action` ((slots, goal slots) -> (B, A),
+    within bounds).
 
     Eager passes keep one key/value cache each, whose buffers later rollouts of an episode reuse (a compiled
     pass allocates inside its graph instead).
     """
     caches = [None] * 3 if compile else [dynamics.new_cache() for _ in range(3)]
 
-    def offset_action(slots: Tensor, offset: Tensor) -> Tensor:
-        with torch.no_grad():
-            action = initial_action(slots)
-        return action + offset
+    def prior(slots: Tensor, goal_slots: Tensor, offsets: Tensor) -> tuple[Tensor, Tensor]:
+        def offset_action(state: Tensor, offset: Tensor) -> Tensor:
+            with torch.no_grad():
+                action = initial_action(state, goal_slots)
+            return action + offset
 
-    def prior(slots: Tensor, offsets: Tensor) -> tuple[Tensor, Tensor]:
         return rollout_feedback(dynamics, offset_action, slots, offsets, caches[0])
 
-    def noisy_prior(slots: Tensor, noise: Tensor) -> tuple[Tensor, Tensor]:
-        return rollout_feedback(dynamics, lambda s, n: clip(initial_action(s) + n), slots, noise, caches[1])
+    def noisy_prior(slots: Tensor, goal_slots: Tensor, noise: Tensor) -> tuple[Tensor, Tensor]:
+        def noisy_action(state: Tensor, step_noise: Tensor) -> Tensor:
+            return clip(initial_action(state, goal_slots) + step_noise)
+
+        return rollout_feedback(dynamics, noisy_action, slots, noise, caches[1])
 
     def last_slots(slots: Tensor, actions: Tensor) -> Tensor:
         return dynamics.rollout(slots, actions, caches[2])[:, -1]

@@ -111,20 +111,21 @@ class Planner:
             whitening = self.dynamics.change_metric.whitening(config.slot_whitening_eps).to(goal_slots)
         return goal_cost(config.objective, self.scene, goal_slots, config.cost_reduction, whitening)
 
-    def initial_action(self, slots: Tensor) -> Tensor:
-        """The initial plan's action (B, A) for slots (B, N, D): the policy prior's, or zeros."""
-        return self._initial_action(self.prior, slots)
+    def initial_action(self, slots: Tensor, goal_slots: Tensor) -> Tensor:
+        """The initial plan's action (B, A) for slots and goal slots (B, N, D): the policy prior's (which
+        reads the goal when goal-conditioned), or zeros."""
+        return self._initial_action(self.prior, slots, goal_slots)
 
-    def _initial_action(self, prior: SlotPolicy, slots: Tensor) -> Tensor:
+    def _initial_action(self, prior: SlotPolicy, slots: Tensor, goal_slots: Tensor) -> Tensor:
         if self.config.plan_init == "policy":
-            return self.clip(prior(slots))
+            return self.clip(prior(slots, goal_slots))
         return slots.new_zeros(slots.shape[0], self.action_dim)
 
     @torch.no_grad()
     def plan(self, slots: Tensor, goal_slots: Tensor) -> Tensor:
         """Plan from the current slots (B, N, D) toward the goal slots (B, N, D): actions (B, H, A)."""
         if self.config.planner == "none":
-            return self.clip(self.prior(slots))[:, None]
+            return self.clip(self.prior(slots, goal_slots))[:, None]
         if self.config.planner == "gradient":
             return self._plan_gradient(slots, goal_slots)
         return self._plan_mppi(slots, goal_slots)
@@ -140,7 +141,9 @@ class Planner:
         plan for MPPI), with its cost toward the goal slots and the cost's gradient."""
         with recording_autograd():
             cost = self.goal_cost(goal_slots.clone())
-            return initial_plan(self.passes, cost, slots.clone(), self.horizon, self.action_dim)
+            return initial_plan(
+                self.passes, cost, slots.clone(), goal_slots.clone(), self.horizon, self.action_dim
+            )
 
     def _plan_gradient(self, slots: Tensor, goal_slots: Tensor) -> Tensor:
         config = self.config
@@ -150,6 +153,7 @@ class Planner:
                 self.passes,
                 self.goal_cost(goal_slots),
                 slots,
+                goal_slots,
                 horizon=config.gradient_horizon,
                 action_dim=self.action_dim,
                 iterations=config.gradient_iterations,
@@ -169,7 +173,7 @@ class Planner:
             last = self.passes.last_slots(seeds, plans.flatten(0, 1))
             return cost(last.unflatten(0, (batch, samples)))
 
-        fixed = self._prior_plans(slots, cost) if config.plan_init == "policy" else None
+        fixed = self._prior_plans(slots, goal_slots, cost) if config.plan_init == "policy" else None
         num_samples = config.mppi_samples - (0 if fixed is None else config.mppi_policy_samples)
         if self._prev_mean is None:
             mean = slots.new_zeros(batch, config.mppi_horizon, self.action_dim)
@@ -190,7 +194,9 @@ class Planner:
         )
         return actions
 
-    def _prior_plans(self, slots: Tensor, cost: Callable[[Tensor], Tensor]) -> tuple[Tensor, Tensor]:
+    def _prior_plans(
+        self, slots: Tensor, goal_slots: Tensor, cost: Callable[[Tensor], Tensor]
+    ) -> tuple[Tensor, Tensor]:
         """MPPI's policy-prior samples: plans (B, P, H, A) and costs (B, P), fixed across iterations.
 
         Each of the P samples rolls the prior out with its own Gaussian action noise of std `mppi_min_std`
@@ -198,7 +204,7 @@ class Planner:
         """
         config, (batch, copies) = self.config, (slots.shape[0], self.config.mppi_policy_samples)
         noise = torch.randn(batch * copies, config.mppi_horizon, self.action_dim, device=slots.device)
-        repeated = slots.repeat_interleave(copies, dim=0)
-        plans, last = self.passes.noisy_prior(repeated, config.mppi_min_std * noise)
+        repeated, goals = (s.repeat_interleave(copies, dim=0) for s in (slots, goal_slots))
+        plans, last = self.passes.noisy_prior(repeated, goals, config.mppi_min_std * noise)
         plans = plans.unflatten(0, (batch, copies))
         return plans, cost(last.unflatten(0, (batch, copies)))

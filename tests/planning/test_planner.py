@@ -20,12 +20,12 @@ PLANNERS = [
 ]
 
 
-def prior_plan(policy, slots, horizon):
+def prior_plan(policy, slots, goal, horizon):
     """The initial action source rolled out through the dynamics: the plan gradient MPC starts from."""
     act = policy.planner.initial_action
     offsets = slots.new_zeros(slots.shape[0], horizon, policy.planner.action_dim)
     with torch.no_grad():
-        return rollout_feedback(policy.dynamics, lambda s, offset: act(s) + offset, slots, offsets)
+        return rollout_feedback(policy.dynamics, lambda s, offset: act(s, goal) + offset, slots, offsets)
 
 
 def final_cost(policy, slots, goal, actions):
@@ -38,7 +38,7 @@ def final_cost(policy, slots, goal, actions):
 def test_gradient_mpc_lowers_the_objective_of_its_initial_plan(make_policy, encode, plan_init):
     policy = make_policy(planner="gradient", plan_init=plan_init)
     slots, goal = encode(policy)
-    initial, _ = prior_plan(policy, slots, policy.config.gradient_horizon)
+    initial, _ = prior_plan(policy, slots, goal, policy.config.gradient_horizon)
     planned = policy.planner.plan(slots, goal)
     assert planned.shape == initial.shape
     assert (final_cost(policy, slots, goal, planned) < final_cost(policy, slots, goal, initial)).all()
@@ -66,11 +66,11 @@ def test_zero_gradient_iterations_return_the_initial_plan(make_policy, encode):
 
 def test_rollout_feedback_reuses_a_lent_cache_without_changing_the_rollout(make_policy, encode):
     policy = make_policy()
-    slots, _ = encode(policy)
+    slots, goal = encode(policy)
     noise = torch.randn(slots.shape[0], policy.config.mppi_horizon, policy.planner.action_dim)
 
     def act(state, step_noise):
-        return policy.planner.initial_action(state) + step_noise
+        return policy.planner.initial_action(state, goal) + step_noise
 
     cache = policy.dynamics.new_cache()
     with torch.no_grad():
@@ -139,7 +139,7 @@ def test_bfloat16_planning_follows_the_float32_plan(make_policy, encode):
         policy = make_policy(planner="gradient", planning_dtype=dtype, gradient_step_size=0.05)
         slots, goal = encode(policy)
         plans[dtype] = policy.planner.plan(slots, goal)
-    initial, _ = prior_plan(policy, slots, policy.config.gradient_horizon)
+    initial, _ = prior_plan(policy, slots, goal, policy.config.gradient_horizon)
     moved = (plans["float32"] - initial).abs().max()
     assert (plans["bfloat16"] - plans["float32"]).abs().max() < 0.1 * moved
     assert all(p.dtype == torch.float32 for p in policy.parameters())  # checkpoints stay float32
@@ -237,8 +237,8 @@ def test_mppi_prior_samples_are_distinct_noisy_rollouts_of_the_prior(make_policy
     slots, goal = encode(policy)
     cost = goal_cost(policy.config.objective, policy.scene, goal)
     with torch.no_grad():
-        plans, costs = policy.planner._prior_plans(slots, cost)
-        prior_first = policy.planner.initial_action(slots)
+        plans, costs = policy.planner._prior_plans(slots, goal, cost)
+        prior_first = policy.planner.initial_action(slots, goal)
     copies = policy.config.mppi_policy_samples
     assert plans.shape == (2, copies, policy.config.mppi_horizon, 4) and costs.shape == (2, copies)
     assert not torch.allclose(plans[:, 0], plans[:, 1])
