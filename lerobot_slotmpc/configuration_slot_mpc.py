@@ -90,7 +90,9 @@ class SlotMPCConfig(GoalImageConfig):
     policy_input_normalization: str = "none"
     # The prior also reads the goal image's slots (parsed as `goal_tracking_steps` says, from the current
     # slots), learning from each demonstration frame with its episode's last frame as the goal, the goal an
-    # evaluation episode shows. Off: the paper's prior, which sees the current slots only.
+    # evaluation episode shows. Off: the paper's prior, which sees the current slots only. cpu profile,
+    # button-press-v3 (docs/cpu_profile, session 24), per-slot standardised prior on afresh slots: 50/50
+    # validation episodes against 29/50 without the goal; that profile's prior uses it.
     policy_goal_conditioned: bool = False
 
     # --- Training clips and losses.

@@ -18,6 +18,9 @@ policy:
   policy_frames: 1
   policy_input_normalization: per_slot
   slot_tracking_window: 1
+  # ... and it reads the goal image's slots too, learning toward each demonstration's last frame: 50/50
+  # validation episodes against 29/50 without them (p = 1e-6); the band of button positions is gone.
+  policy_goal_conditioned: true
 batch_size: 128
 num_workers: 2
 steps: 2000
