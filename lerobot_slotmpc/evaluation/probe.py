@@ -19,10 +19,11 @@ import json
 
 import torch
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE
-from torch import Tensor, nn
+from torch import Tensor
 
 from ..configuration_slot_mpc import STAGES
-from ..modeling_slot_mpc import SlotMPCPolicy
+from ..modeling_slot_mpc import SlotMPCPolicy, parse_goal
+from ..models.policy_net import SlotPolicy
 from .trajectories import EncodedEpisodes, add_episode_arguments
 
 HELD_OUT_FRACTION = 0.3  # of the episodes, the last ones: the probes are scored there
@@ -77,10 +78,13 @@ def slot_probes(
     episodes: EncodedEpisodes,
     held_out_fraction: float = HELD_OUT_FRACTION,
     ridge: float = 1.0,
-    prior: nn.Module | None = None,
+    prior: SlotPolicy | None = None,
+    goal_tracking_steps: int = 0,
 ) -> dict:
     """`probe_r2` of the recorded state and actions from the tracked slots of encoded episodes, by value
-    name; with a `prior`, its actions' R² on the held-out frames from the tracked and the afresh slots."""
+    name; with a `prior`, its actions' R² on the held-out frames from the tracked and the afresh slots (a
+    goal-conditioned prior's goal: each episode's last frame, parsed from the slots as `goal_tracking_steps`
+    says, as select_action parses a goal image)."""
     action_names = value_names(episodes, ACTION, "action")
     names = value_names(episodes, OBS_ENV_STATE, "state") + action_names
     held_out = max(1, round(held_out_fraction * episodes.count))
@@ -109,7 +113,12 @@ def slot_probes(
         scores = {}
         with torch.no_grad():
             for kind in ("tracked", "afresh"):
-                predicted = torch.cat([prior_actions(prior, episode[kind]) for episode in slots[-held_out:]])
+                predicted = torch.cat(
+                    [
+                        prior_actions(prior, episodes, episode, slots[episode][kind], goal_tracking_steps)
+                        for episode in range(episodes.count - held_out, episodes.count)
+                    ]
+                )
                 scores[kind] = r2_score(predicted.double(), actions.double())
         result["prior_r2"] = {
             name: {kind: round(float(score[k]), 3) for kind, score in scores.items()}
@@ -119,10 +128,16 @@ def slot_probes(
     return result
 
 
-def prior_actions(prior: nn.Module, slots: Tensor) -> Tensor:
-    """The prior's actions (T, A) for an episode's slots (T, N, D); a goal-conditioned prior reads the slots
-    of the episode's last frame as its goal."""
-    return prior(slots, slots[-1:].expand_as(slots)).cpu()
+def prior_actions(
+    prior: SlotPolicy, episodes: EncodedEpisodes, episode: int, slots: Tensor, goal_tracking_steps: int
+) -> Tensor:
+    """The prior's actions (T, A) for an episode's slots (T, N, D); a goal-conditioned prior's goal is the
+    episode's last frame, parsed from each step's slots."""
+    goal_slots = None
+    if prior.goal_conditioned:
+        goal = episodes.frames(episode)[-1:].expand(len(slots), -1, -1, -1)
+        goal_slots = parse_goal(episodes.scene, goal, slots, goal_tracking_steps)
+    return prior(slots, goal_slots).cpu()
 
 
 def format_result(result: dict) -> str:
@@ -149,7 +164,9 @@ def main(argv: list[str] | None = None) -> None:
     policy = SlotMPCPolicy.from_trained(args.policy_path, ("savi",), "Probing slots", args.device)
     episodes = EncodedEpisodes.of_policy(policy, args.dataset_root, args.episodes)
     prior = policy.prior if policy.trained_stages[STAGES.index("policy")] else None
-    result = slot_probes(episodes, args.held_out_fraction, args.ridge, prior)
+    result = slot_probes(
+        episodes, args.held_out_fraction, args.ridge, prior, policy.config.goal_tracking_steps
+    )
     print(format_result(result))
     print(json.dumps(result))
 

@@ -7,8 +7,11 @@ import torch
 
 from lerobot_slotmpc import SlotMPCPolicy
 from lerobot_slotmpc.envs import make_simulator
-from lerobot_slotmpc.evaluation.probe import main, probe_r2, r2_score, ridge_r2
+from lerobot_slotmpc.evaluation.probe import main, probe_r2, r2_score, ridge_r2, slot_probes
 from lerobot_slotmpc.evaluation.trajectories import EncodedEpisodes, EpisodeReader
+from lerobot_slotmpc.modeling_slot_mpc import parse_goal
+
+from ..policy.helpers import trained_policy
 
 
 def test_ridge_r2_is_near_one_for_a_linear_target_and_near_zero_for_noise():
@@ -69,3 +72,15 @@ def test_a_checkpoint_without_a_trained_prior_reports_only_the_probes(
     main(["--policy-path", str(path), "--dataset-root", str(metaworld_eval)])
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert "prior_r2" not in result and "action[0]" in result["r2"]
+
+
+def test_a_goal_conditioned_prior_is_scored_toward_its_episodes_last_frame(metaworld_eval):
+    policy = trained_policy(policy_goal_conditioned=True, goal_tracking_steps=2)
+    episodes = EncodedEpisodes.of_policy(policy, metaworld_eval)
+    result = slot_probes(episodes, prior=policy.prior, goal_tracking_steps=2)
+    slots = episodes.slots(1)["afresh"]  # the held-out episode
+    goal = episodes.frames(1)[-1:].expand(len(slots), -1, -1, -1)
+    with torch.no_grad():
+        actions = policy.prior(slots, parse_goal(policy.scene, goal, slots, 2))
+    expected = r2_score(actions.double(), EpisodeReader(metaworld_eval).actions(1).double())
+    assert result["prior_r2"]["action[0]"]["afresh"] == pytest.approx(float(expected[0]), abs=1e-3)
