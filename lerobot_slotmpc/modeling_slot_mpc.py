@@ -243,10 +243,12 @@ class SlotMPCPolicy(PreTrainedPolicy):
 
     @torch.no_grad()
     def _goal_slots_of_clip(self, goal: Tensor, slots: Tensor) -> Tensor:
-        """The goal image's (B, 3, S, S) slots for each step of a clip's slots (B, T, N, D), parsed from each
-        step's slots as select_action parses them."""
+        """The goal image's (B, 3, S, S) slots for each step of a clip's slots (B, T, N, D), parsed as
+        select_action parses them: from each step's slots, or once when parsed on their own."""
         steps = self.config.goal_tracking_steps
-        return torch.stack([parse_goal(self.scene, goal, step, steps) for step in slots.unbind(1)], dim=1)
+        sources = slots.unbind(1) if steps else slots[:, :1].unbind(1)
+        goals = torch.stack([parse_goal(self.scene, goal, step, steps) for step in sources], dim=1)
+        return goals.expand_as(slots)
 
     def _savi_loss(self, batch, frames, valid) -> tuple[Tensor, dict[str, float]]:
         """Reconstruction of the clip, plus the weakly supervised mask losses that are switched on."""

@@ -29,14 +29,16 @@ def test_its_training_samples_end_with_the_episodes_last_frame(tmp_path):
     torch.testing.assert_close(sample, torch.stack(frames), rtol=0, atol=0)
 
 
-def test_it_learns_from_each_step_with_the_goal_parsed_from_that_steps_slots():
-    policy = trained_policy(stage="policy", policy_frames=2, **GOAL_CONDITIONED).train()
+@pytest.mark.parametrize("steps", [2, 0])
+def test_it_learns_from_each_step_with_the_goal_parsed_from_that_steps_slots(steps):
+    config = GOAL_CONDITIONED | {"goal_tracking_steps": steps}
+    policy = trained_policy(stage="policy", policy_frames=2, **config).train()
     batch = training_batch(policy.config)
     loss, _ = policy(batch)
     frames, goal = batch["observation.image"][:, :-1], batch["observation.image"][:, -1]
     with torch.no_grad():
         slots = policy.scene.encode_video(frames)
-        goals = torch.stack([parse_goal(policy.scene, goal, slots[:, t], 2) for t in range(2)], dim=1)
+        goals = torch.stack([parse_goal(policy.scene, goal, slots[:, t], steps) for t in range(2)], dim=1)
         expected = (policy.prior(slots, goals) - batch["action"]).pow(2).mean()
         without_goal = (policy.prior(slots, slots) - batch["action"]).pow(2).mean()
     assert loss.item() == pytest.approx(expected.item(), rel=1e-5)
