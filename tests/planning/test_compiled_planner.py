@@ -29,14 +29,19 @@ def plans_of(make_policy, encode, **settings):
     return plans
 
 
-@pytest.mark.parametrize("planner", ["gradient", "mppi"])
-def test_compiled_plans_match_the_eager_plans_and_compile_once(make_policy, encode, compilation, planner):
+@pytest.mark.parametrize(
+    ("planner", "goal_conditioned"), [("gradient", False), ("mppi", False), ("gradient", True)]
+)
+def test_compiled_plans_match_the_eager_plans_and_compile_once(
+    make_policy, encode, compilation, planner, goal_conditioned
+):
     # Horizons of 2: the key/value cache grows once, and compiling takes half as long as at 3 steps.
     horizons = {"gradient_horizon": 2, "mppi_horizon": 2}
-    plans = plans_of(make_policy, encode, planner=planner, gradient_step_size=0.05, **horizons)
+    settings = {"planner": planner, "policy_goal_conditioned": goal_conditioned, **horizons}
+    plans = plans_of(make_policy, encode, gradient_step_size=0.05, **settings)
     for eager, compiled in zip(plans[False], plans[True], strict=True):
         torch.testing.assert_close(compiled, eager, rtol=1e-4, atol=1e-5)
     if planner == "gradient":  # the plan moved from where it started, so agreeing says something
-        policy = make_policy(planner="gradient", **horizons)
+        policy = make_policy(**settings)
         slots, goal = encode(policy)
         assert (plans[False][0] - policy.planner.initial_plan(slots, goal).actions).abs().max() > 1e-3
