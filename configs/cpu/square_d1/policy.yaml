@@ -5,16 +5,7 @@ dataset:
 policy:
   path: outputs/cpu/square_d1/dynamics/checkpoints/last/pretrained_model
   stage: policy
-  # The prior as button-press-v3's validation split chose it (configs/cpu/button-press-v3/policy.yaml,
-  # docs/cpu_profile, sessions 22-24), carried over rather than chosen again on square_d1: it learns from
-  # single frames parsed afresh (no burn-in, 128 a batch), per-slot standardised, read with the goal image's
-  # slots; select_action parses every frame afresh.
-  slot_burn_in: 0
-  policy_frames: 1
-  policy_input_normalization: per_slot
-  slot_tracking_window: 1
-  policy_goal_conditioned: true
-batch_size: 128
+batch_size: 32
 num_workers: 2
 steps: 2000
 save_freq: 1000
