@@ -5,16 +5,12 @@ dataset:
 policy:
   path: outputs/cpu/stack/dynamics/checkpoints/last/pretrained_model
   stage: policy
-  # The prior as button-press-v3's validation split chose it (configs/cpu/button-press-v3/policy.yaml,
-  # docs/cpu_profile, sessions 22-24), carried over rather than chosen again on stack: it learns from
-  # single frames parsed afresh (no burn-in, 128 a batch), per-slot standardised, read with the goal image's
-  # slots; select_action parses every frame afresh.
-  slot_burn_in: 0
-  policy_frames: 1
-  policy_input_normalization: per_slot
-  slot_tracking_window: 1
-  policy_goal_conditioned: true
-batch_size: 128
+  # The prior learns from 4-frame clips tracked after 8 burn-in frames, without the goal (the profile's
+  # savi.yaml). Button-press-v3's choice (single frames parsed afresh, per-slot standardised,
+  # goal-conditioned) was tried on stack in session 26 on the same SAVi and cOCVP and dropped: it grasped
+  # no cube on the validation split (this prior 2 of 20, a higher staged reward in 19 of them) nor on the
+  # 50 evaluation episodes (this prior 5; docs/cpu_profile/stack).
+batch_size: 32
 num_workers: 2
 steps: 2000
 save_freq: 1000
