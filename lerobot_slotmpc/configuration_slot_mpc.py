@@ -92,8 +92,9 @@ class SlotMPCConfig(GoalImageConfig):
     # slots), learning from each demonstration frame with its episode's last frame as the goal, the goal an
     # evaluation episode shows. Off: the paper's prior, which sees the current slots only. cpu profile,
     # button-press-v3 (docs/cpu_profile, session 24), per-slot standardised prior on afresh slots: 50/50
-    # validation episodes against 29/50 without the goal; the cpu profiles of button-press-v3, lever-pull-v3
-    # (17/50 against 6/50 for the previous prior, session 25) and stack use it.
+    # validation episodes against 29/50 without the goal; the cpu profiles of button-press-v3 and lever-pull-v3
+    # (17/50 against 6/50 for the previous prior, session 25) use it; on stack it grasped no cube where the
+    # previous prior grasped 5 of 50 (session 26), so the robosuite profiles keep that one.
     policy_goal_conditioned: bool = False
 
     # --- Training clips and losses.
