@@ -27,6 +27,7 @@ from train_throughput import make_policy  # this folder's sibling benchmark
 from lerobot_slotmpc import SlotMPCPolicy
 from lerobot_slotmpc.configuration_slot_mpc import PLANNING_DTYPES
 from lerobot_slotmpc.evaluation.planning_quality import parse_settings
+from lerobot_slotmpc.hardware import describe as describe_hardware
 
 PLANNERS = {"gradient": "gradient_ms", "mppi": "mppi_ms", "none": "policy_only_ms"}
 
@@ -104,8 +105,11 @@ def main() -> None:
                 first_calls[c] = elapsed  # with compile_planner: compilation included
             elif i >= args.warmup:
                 times[c].append(elapsed)
-    device_name = torch.cuda.get_device_name() if args.device == "cuda" else "cpu"
-    result = {"device": device_name, "threads": torch.get_num_threads(), "settings": settings}
+    result = {
+        "device": describe_hardware(args.device),
+        "threads": torch.get_num_threads(),
+        "settings": settings,
+    }
     if args.compare:
         result["compare"] = [{"settings": variant} for variant in variants[1:]]
     for (v, planner, dtype), values in times.items():

@@ -22,6 +22,7 @@ import torch.nn.functional as F  # noqa: N812
 from planning import planning_policy  # this folder's sibling benchmark
 from torch import nn
 
+from lerobot_slotmpc.hardware import describe as describe_hardware
 from lerobot_slotmpc.models import ActionConditionedPredictor
 from lerobot_slotmpc.planning.objectives import goal_cost
 
@@ -99,7 +100,7 @@ def main() -> None:
                 if i >= 3:
                     times[name].append((time.perf_counter() - start) * 1000)
     result = {
-        "device": torch.cuda.get_device_name() if device == "cuda" else "cpu",
+        "device": describe_hardware(device),
         "threads": torch.get_num_threads(),
         "horizon": horizon,
         "iterations": iterations,

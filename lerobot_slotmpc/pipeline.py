@@ -40,6 +40,7 @@ from .envs import TASKS
 from .evaluation import decomposition as decomposition_metric, report
 from .evaluation.planning_quality import parse_settings
 from .evaluation.results_doc import DECOMPOSITION_SCORES
+from .hardware import describe as describe_hardware
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -283,7 +284,7 @@ def settings_off_paper(job: Job) -> list[str]:
 
 
 def hardware() -> str:
-    return torch.cuda.get_device_name() if torch.cuda.is_available() else f"{os.cpu_count()}-core CPU, no GPU"
+    return describe_hardware("cuda" if torch.cuda.is_available() else "cpu")
 
 
 def manifest_row(
