@@ -44,13 +44,11 @@ policy:
   # up to it, where the scene changes 0.0025-0.0067 over 8 steps.
   slot_burn_in: 8
   goal_tracking_steps: 8
-  # Gradient MPC: Adam, step 0.2, on the cost whitened by how the slots move in cOCVP's training data (the
-  # paper's: plain steps of 0.001 on the Euclidean cost). Chosen on button-press-v3's validation split
-  # (docs/cpu_mask_supervised, session 14): 8/20 episodes, against 0/20 for Adam 0.2 on the Euclidean cost
-  # and 6/20 for the prior alone; the paper's step leaves the prior's action unchanged.
-  cost_metric: whitened
-  gradient_optimizer: adam
-  gradient_step_size: 0.2
+  # Gradient MPC plans with the paper's step (plain steps of 0.001 on the Euclidean cost), chosen on stack's
+  # validation split in session 27 (docs/cpu_profile/stack_demonstrations): from the prior on 50
+  # demonstrations it leaves the prior's outcome as it was, as Adam 0.05 on the whitened cost does, while
+  # button-press-v3's earlier choice, Adam 0.2 on the whitened cost, lowered the highest staged reward in all
+  # 20 validation episodes (and in 45-50 of 50 evaluation episodes from each prior it was run from).
 batch_size: 8
 num_workers: 2
 steps: 2000
