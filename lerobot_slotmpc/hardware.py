@@ -27,9 +27,10 @@ def cpu_description(cpuinfo: str, cores: int) -> str:
     return f"{cores}-core {model}" + (f" ({', '.join(extensions)})" if extensions else "")
 
 
-def describe(device: str = "cpu") -> str:
-    """The GPU's name on CUDA, else the CPU's description and "no GPU" where none is present."""
-    if device == "cuda":
+def describe(device: str | None = None) -> str:
+    """The GPU's name on CUDA (the default where one is present), else the CPU's description, with "no GPU"
+    where none is present."""
+    if device == "cuda" or (device is None and torch.cuda.is_available()):
         return torch.cuda.get_device_name()
     cpuinfo = Path("/proc/cpuinfo")
     text = cpuinfo.read_text() if cpuinfo.is_file() else ""

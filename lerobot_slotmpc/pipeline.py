@@ -32,7 +32,6 @@ from dataclasses import dataclass, fields, replace
 from itertools import pairwise
 from pathlib import Path
 
-import torch
 import yaml
 
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
@@ -283,10 +282,6 @@ def settings_off_paper(job: Job) -> list[str]:
     return listed
 
 
-def hardware() -> str:
-    return describe_hardware("cuda" if torch.cuda.is_available() else "cpu")
-
-
 def manifest_row(
     row: str, data_steps: list[Step], training: list[Step], eval_dir: Path, evaluation: Step
 ) -> dict:
@@ -298,7 +293,7 @@ def manifest_row(
         "eval_dir": str(eval_dir),
         "train_commands": [step.command for step in data_steps + training],
         "eval_commands": [evaluation.command],
-        "hardware": hardware(),
+        "hardware": describe_hardware(),
         "training_time": f"{minutes:.0f} min"
         + (" (resumed: the time before not counted)" if resumed else ""),
     }
@@ -400,7 +395,7 @@ def main(argv: list[str] | None = None) -> None:
         )
         savi_minutes = training[0].seconds / 60
         decomposition.append(
-            entry | {"lever": lever, "training": f"SAVi {savi_minutes:.0f} min, {hardware()}"}
+            entry | {"lever": lever, "training": f"SAVi {savi_minutes:.0f} min, {describe_hardware()}"}
         )
     # Does planning change outcomes? Gradient MPC against its own prior, on the same episodes.
     pairs = {"gradient", "none"} <= set(selected) and job.episodes_of("gradient") == job.episodes_of("none")

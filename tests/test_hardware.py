@@ -16,4 +16,4 @@ def test_the_cpu_is_named_with_its_vector_extensions():
 
 
 def test_this_machine_is_described_with_its_core_count():
-    assert describe().split("-core ")[0].isdigit()
+    assert describe("cpu").split("-core ")[0].isdigit()
