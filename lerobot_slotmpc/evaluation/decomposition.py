@@ -41,6 +41,7 @@ from torch import Tensor
 from dataset_builders.metadata import MASKS_KEY, load_mask_names
 
 from ..envs.simulators import BACKGROUND, TABLE
+from .command_exit import run_then_exit
 from .trajectories import EncodedEpisodes, EpisodeReader, add_episode_arguments, decoded
 
 # Which masks are scored: (suffix of the result's keys, kind of masks, label in the printed table).
@@ -203,4 +204,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_then_exit(main)

@@ -46,6 +46,7 @@ from ..config_errors import ConfigError
 from ..configuration_slot_mpc import SlotMPCConfig
 from ..modeling_slot_mpc import SlotMPCPolicy, parse_goal, track_episode
 from ..planning import Planner
+from .command_exit import run_then_exit
 from .trajectories import EpisodeReader
 
 CONFIG_FIELDS = {field.name for field in dataclasses.fields(SlotMPCConfig)}
@@ -280,4 +281,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_then_exit(main)

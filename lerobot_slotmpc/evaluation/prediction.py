@@ -29,6 +29,7 @@ import torch.nn.functional as F  # noqa: N812
 from torch import Tensor
 
 from ..modeling_slot_mpc import SlotMPCPolicy, track_episode
+from .command_exit import run_then_exit
 from .trajectories import EpisodeReader, episode_metadata
 
 # Where the slots a rollout starts from, and its targets, come from: tracked through the whole episode, as
@@ -268,4 +269,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_then_exit(main)

@@ -24,6 +24,7 @@ from torch import Tensor
 from ..configuration_slot_mpc import STAGES
 from ..modeling_slot_mpc import SlotMPCPolicy, parse_goal
 from ..models.policy_net import SlotPolicy
+from .command_exit import run_then_exit
 from .trajectories import EncodedEpisodes, add_episode_arguments
 
 HELD_OUT_FRACTION = 0.3  # of the episodes, the last ones: the probes are scored there
@@ -172,4 +173,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_then_exit(main)

@@ -47,6 +47,7 @@ import torch
 from torch import Tensor
 
 from ..modeling_slot_mpc import SlotMPCPolicy
+from .command_exit import run_then_exit
 from .decomposition import decomposition_metrics
 from .figures import rollout_comparison, save_png, slot_decomposition, success_bar_plot
 from .prediction import predict_clip, psnr, ssim
@@ -337,4 +338,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_then_exit(main)

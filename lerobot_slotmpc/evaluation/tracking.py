@@ -16,6 +16,7 @@ import torch
 from torch import Tensor
 
 from ..models.blocks import SceneModel
+from .command_exit import run_then_exit
 from .trajectories import EncodedEpisodes, add_episode_arguments, decoded
 
 FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
@@ -59,4 +60,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_then_exit(main)
