@@ -8,8 +8,9 @@ read from ``EVAL_DIR/planning_times.jsonl`` (one JSON object with ``seconds`` pe
 policy wrote one, and shown as n/a otherwise: eval_info.json's timings include simulation and rendering, so
 they are not passed off as planning time. The mean over episodes of each episode's highest reward shows how
 far runs that fail got (robosuite's staged reward, Meta-World's dense one). ``--paired A B`` adds, for two
-runs on the same evaluation episodes, how many episodes only one of them solved in each direction and the
-exact McNemar p-value.
+runs on the same evaluation episodes, how many episodes only one of them solved in each direction with the
+exact McNemar p-value, and in how many each reached the higher highest reward with the sign test's p-value
+(which tells runs apart where neither solves an episode).
 """
 
 import argparse
@@ -18,6 +19,13 @@ import math
 from pathlib import Path
 
 PLANNING_TIMES_FILE = "planning_times.jsonl"
+PAIRED_CAPTION = (
+    "Two runs on the same evaluation episodes: episodes both, only one or neither solved, and the two-sided "
+    "exact McNemar p-value of the difference (a binomial test of the discordant episodes); then the episodes "
+    "in which each run's highest reward was the higher one (ties left out) and the two-sided sign test of "
+    "those counts, which tells runs apart where neither solves an episode (n/a where a run, or a page written "
+    "before these columns, has none)."
+)
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -52,11 +60,6 @@ def episode_metrics(eval_dir: Path) -> dict[str, dict[str, list]]:
     if not info_path.is_file():
         raise FileNotFoundError(f"{info_path} not found: pass lerobot-eval output directories")
     return {task["task_group"]: task["metrics"] for task in json.loads(info_path.read_text())["per_task"]}
-
-
-def episode_successes(eval_dir: Path) -> dict[str, list[bool]]:
-    """Per task of one lerobot-eval run, the success of each episode in the order they ran."""
-    return {task: [bool(s) for s in m["successes"]] for task, m in episode_metrics(eval_dir).items()}
 
 
 def rows(label: str, eval_dir: Path) -> list[dict]:
@@ -102,54 +105,74 @@ def format_table(table: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def mcnemar_exact(only_a: int, only_b: int) -> float:
-    """Two-sided exact McNemar p-value: the discordant episodes tested against a fair coin."""
-    n = only_a + only_b
-    tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2**n
+def sign_test(wins_a: int, wins_b: int) -> float:
+    """Two-sided exact sign test: the episodes where the runs differ tested against a fair coin (on the
+    episodes only one of them solved, this is the exact McNemar test)."""
+    n = wins_a + wins_b
+    tail = sum(math.comb(n, i) for i in range(min(wins_a, wins_b) + 1)) / 2**n
     return min(1.0, 2 * tail)
 
 
 def paired_rows(a: tuple[str, Path], b: tuple[str, Path]) -> list[dict]:
     """Two runs on the same episodes, per task both ran: how many episodes both, only one or neither solved,
-    and the exact McNemar p-value of the difference."""
+    with the exact McNemar p-value of the difference, and in how many episodes each run's highest reward was
+    the higher one (ties left out), with the sign test's p-value (None where a run recorded no rewards)."""
     (label_a, dir_a), (label_b, dir_b) = a, b
-    successes_a, successes_b = episode_successes(dir_a), episode_successes(dir_b)
+    metrics_a, metrics_b = episode_metrics(dir_a), episode_metrics(dir_b)
     out = []
-    for task in [task for task in successes_a if task in successes_b]:
-        if len(successes_a[task]) != len(successes_b[task]):
+    for task in [task for task in metrics_a if task in metrics_b]:
+        successes_a, successes_b = metrics_a[task]["successes"], metrics_b[task]["successes"]
+        if len(successes_a) != len(successes_b):
             raise ValueError(
-                f"{dir_a} and {dir_b} ran {len(successes_a[task])} and {len(successes_b[task])} episodes of "
+                f"{dir_a} and {dir_b} ran {len(successes_a)} and {len(successes_b)} episodes of "
                 f"{task}: a paired comparison needs the same evaluation episodes (same --eval.n_episodes)"
             )
-        pairs = list(zip(successes_a[task], successes_b[task], strict=True))
+        pairs = [(bool(x), bool(y)) for x, y in zip(successes_a, successes_b, strict=True)]
         only_a = sum(x and not y for x, y in pairs)
         only_b = sum(y and not x for x, y in pairs)
         both = sum(x and y for x, y in pairs)
-        out.append(
-            {
-                "a": label_a,
-                "b": label_b,
-                "task": task,
-                "both": both,
-                "only_a": only_a,
-                "only_b": only_b,
-                "neither": len(pairs) - both - only_a - only_b,
-                "p_value": mcnemar_exact(only_a, only_b),
+        row = {
+            "a": label_a,
+            "b": label_b,
+            "task": task,
+            "both": both,
+            "only_a": only_a,
+            "only_b": only_b,
+            "neither": len(pairs) - both - only_a - only_b,
+            "p_value": sign_test(only_a, only_b),
+            "higher_a": None,
+            "higher_b": None,
+            "reward_p_value": None,
+        }
+        rewards_a, rewards_b = metrics_a[task].get("max_rewards"), metrics_b[task].get("max_rewards")
+        if rewards_a and rewards_b:
+            higher_a = sum(x > y for x, y in zip(rewards_a, rewards_b, strict=True))
+            higher_b = sum(y > x for x, y in zip(rewards_a, rewards_b, strict=True))
+            row |= {
+                "higher_a": higher_a,
+                "higher_b": higher_b,
+                "reward_p_value": sign_test(higher_a, higher_b),
             }
-        )
+        out.append(row)
     return out
 
 
 def format_paired(table: list[dict]) -> str:
     """A Markdown table of `paired_rows` output."""
     lines = [
-        "| A | B | task | both solved | only A | only B | neither | exact McNemar p |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| A | B | task | both solved | only A | only B | neither | exact McNemar p "
+        "| reward higher in A | reward higher in B | reward sign test p |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for row in table:
+        rewards = (
+            "| n/a | n/a | n/a"
+            if row["reward_p_value"] is None
+            else f"| {row['higher_a']} | {row['higher_b']} | {row['reward_p_value']:.3g}"
+        )
         lines.append(
             f"| {row['a']} | {row['b']} | {row['task']} | {row['both']} | {row['only_a']} | {row['only_b']} "
-            f"| {row['neither']} | {row['p_value']:.3g} |"
+            f"| {row['neither']} | {row['p_value']:.3g} {rewards} |"
         )
     return "\n".join(lines)
 

@@ -26,7 +26,8 @@ The manifest is a JSON object; relative paths in it are resolved against the man
     - ``dataset_root``: a local LeRobotDataset with object masks (an eval split by default);
     - ``training``: free text, e.g. ``"800 steps, 31 min, 2-core Xeon"``; ``episodes`` (optional): how many.
 - ``paired`` (optional): pairs of row labels, e.g. ``[["slot-mpc (gradient)", "policy prior alone"]]``,
-  compared episode by episode (both runs on the same evaluation episodes) with the exact McNemar test.
+  compared episode by episode (both runs on the same evaluation episodes): successes with the exact McNemar
+  test, highest rewards with the sign test.
 - ``notes`` (optional): markdown paragraphs shown under the success table, e.g. what limited the runs.
 
 At least one row, figure or decomposition entry is required. Writes OUT/results.md, OUT/success.png (the table as a bar plot,
@@ -51,7 +52,7 @@ from .command_exit import run_then_exit
 from .decomposition import decomposition_metrics
 from .figures import rollout_comparison, save_png, slot_decomposition, success_bar_plot
 from .prediction import predict_clip, psnr, ssim
-from .report import format_paired, format_table, paired_rows, rows
+from .report import PAIRED_CAPTION, format_paired, format_table, paired_rows, rows
 from .tracking import tracking_drift
 from .trajectories import EncodedEpisodes, EpisodeReader, episode_metadata
 
@@ -304,8 +305,7 @@ def write_document(manifest_path: Path, out: Path, command: str) -> Path:
         sections += [
             "## Paired comparisons",
             format_paired(paired),
-            "Two runs on the same evaluation episodes: episodes both, only one or neither solved, and the "
-            "two-sided exact McNemar p-value of the difference (a binomial test of the discordant episodes).",
+            PAIRED_CAPTION,
         ]
     sections += ["## Notes", *manifest["notes"]] if manifest["notes"] else []
     if manifest["rows"]:

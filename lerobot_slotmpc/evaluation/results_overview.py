@@ -20,6 +20,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .report import PAIRED_CAPTION
 from .results_doc import DECOMPOSITION_SCORES, file_stem
 
 SUCCESS_HEADING = "Success rates"
@@ -32,7 +33,19 @@ SUCCESS_COLUMNS = (
     "mean max reward",
     "planning ms/step",
 )
-PAIRED_COLUMNS = ("task", "A", "B", "both solved", "only A", "only B", "neither", "exact McNemar p")
+PAIRED_COLUMNS = (
+    "task",
+    "A",
+    "B",
+    "both solved",
+    "only A",
+    "only B",
+    "neither",
+    "exact McNemar p",
+    "reward higher in A",
+    "reward higher in B",
+    "reward sign test p",
+)
 
 
 def markdown_tables(text: str) -> dict[str, list[dict[str, str]]]:
@@ -190,8 +203,7 @@ def write_overview(manifest_path: Path, out: Path, command: str) -> Path:
         sections += [
             "## Paired comparisons",
             gathered_table(pages, PAIRED_COLUMNS, lambda page: page.paired),
-            "Two runs on the same evaluation episodes: episodes both, only one or neither solved, and the "
-            "two-sided exact McNemar p-value of the difference.",
+            PAIRED_CAPTION,
         ]
     if any(page.decomposition for page in pages):
         sections += [

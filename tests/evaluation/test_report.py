@@ -5,11 +5,12 @@ import json
 import pytest
 
 from lerobot_slotmpc.evaluation.report import (
+    format_paired,
     format_table,
     main,
-    mcnemar_exact,
     paired_rows,
     rows,
+    sign_test,
     wilson_interval,
 )
 
@@ -30,10 +31,12 @@ def test_wilson_interval_rejects_impossible_counts():
         wilson_interval(0, 0)
 
 
-def write_eval_dir(path, successes, planning_seconds=None, batch_size=1, max_rewards=None):
+def write_eval_dir(
+    path, successes, planning_seconds=None, batch_size=1, max_rewards=None, task="button-press-v3"
+):
     path.mkdir()
     metrics = {"successes": successes} | ({} if max_rewards is None else {"max_rewards": max_rewards})
-    info = {"per_task": [{"task_group": "button-press-v3", "task_id": 0, "metrics": metrics}]}
+    info = {"per_task": [{"task_group": task, "task_id": 0, "metrics": metrics}]}
     (path / "eval_info.json").write_text(json.dumps(info))
     if planning_seconds is not None:
         lines = [json.dumps({"seconds": s, "batch_size": batch_size}) for s in planning_seconds]
@@ -76,9 +79,9 @@ def test_missing_eval_info_is_a_clear_error(tmp_path):
 @pytest.mark.parametrize(
     ("only_a", "only_b", "expected"), [(0, 0, 1.0), (1, 0, 1.0), (0, 6, 2 / 64), (2, 8, 2 * 56 / 1024)]
 )
-def test_exact_mcnemar_is_the_two_sided_binomial_test_of_the_discordant_episodes(only_a, only_b, expected):
-    assert mcnemar_exact(only_a, only_b) == pytest.approx(expected)
-    assert mcnemar_exact(only_b, only_a) == pytest.approx(expected)
+def test_sign_test_is_the_two_sided_binomial_test_of_the_discordant_episodes(only_a, only_b, expected):
+    assert sign_test(only_a, only_b) == pytest.approx(expected)
+    assert sign_test(only_b, only_a) == pytest.approx(expected)
 
 
 def test_paired_rows_count_each_direction_and_need_the_same_episodes(tmp_path):
@@ -86,7 +89,8 @@ def test_paired_rows_count_each_direction_and_need_the_same_episodes(tmp_path):
     b = write_eval_dir(tmp_path / "b", [True, False, True, False, False, False])
     (row,) = paired_rows(("A", a), ("B", b))
     assert (row["both"], row["only_a"], row["only_b"], row["neither"]) == (1, 2, 1, 2)
-    assert row["p_value"] == pytest.approx(mcnemar_exact(2, 1))
+    assert row["p_value"] == pytest.approx(sign_test(2, 1))
+    assert row["reward_p_value"] is None  # neither run recorded its rewards
     shorter = write_eval_dir(tmp_path / "c", [True, False])
     with pytest.raises(ValueError, match="same evaluation episodes"):
         paired_rows(("A", a), ("C", shorter))
@@ -96,7 +100,21 @@ def test_cli_prints_the_paired_table_and_rejects_unknown_labels(tmp_path, capsys
     a = write_eval_dir(tmp_path / "a", [True, False, False])
     b = write_eval_dir(tmp_path / "b", [True, True, True])
     main([f"gradient={a}", f"none={b}", "--paired", "gradient", "none"])
-    assert "| gradient | none | button-press-v3 | 1 | 0 | 2 | 0 | 0.5 |" in capsys.readouterr().out
+    assert (
+        "| gradient | none | button-press-v3 | 1 | 0 | 2 | 0 | 0.5 | n/a | n/a | n/a |"
+        in capsys.readouterr().out
+    )
     with pytest.raises(SystemExit):
         main([f"gradient={a}", "--paired", "gradient", "mppi"])
     assert "not among the runs' labels" in capsys.readouterr().err
+
+
+def test_paired_rows_compare_highest_rewards_where_neither_run_solves(tmp_path):
+    failed = [False] * 7
+    a = write_eval_dir(tmp_path / "a", failed, max_rewards=[0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.1])
+    b = write_eval_dir(tmp_path / "b", failed, max_rewards=[0.2, 0.2, 0.2, 0.2, 0.2, 0.3, 0.2])
+    (row,) = paired_rows(("A", a), ("B", b))
+    assert (row["neither"], row["p_value"]) == (7, 1.0)
+    assert (row["higher_a"], row["higher_b"]) == (5, 1)  # the tie in episode 6 counts for neither
+    assert row["reward_p_value"] == pytest.approx(sign_test(5, 1)) == pytest.approx(14 / 64)
+    assert "| 7 | 1 | 5 | 1 | 0.219 |" in format_paired([row])
