@@ -30,9 +30,10 @@ The manifest is a JSON object; relative paths in it are resolved against the man
   test, highest rewards with the sign test.
 - ``notes`` (optional): markdown paragraphs shown under the success table, e.g. what limited the runs.
 
-At least one row, figure or decomposition entry is required. Writes OUT/results.md, OUT/success.png (the table as a bar plot,
-when there are rows), OUT/decomposition.json (each decomposition entry's scores by label, when there are
-entries) and each figure's PNGs. The markdown holds no timestamps and only the paths written
+At least one row, figure or decomposition entry is required. Rows of robosuite tasks also get a table of
+how far their episodes got (`evaluation.stages`). Writes OUT/results.md, OUT/success.png (the table as a bar
+plot, when there are rows), OUT/decomposition.json (each decomposition entry's scores by label, when there
+are entries) and each figure's PNGs. The markdown holds no timestamps and only the paths written
 in the manifest, so the same inputs give the same file.
 """
 
@@ -53,6 +54,7 @@ from .decomposition import decomposition_metrics
 from .figures import rollout_comparison, save_png, slot_decomposition, success_bar_plot
 from .prediction import predict_clip, psnr, ssim
 from .report import PAIRED_CAPTION, format_paired, format_table, paired_rows, rows
+from .stages import format_progress, progress_rows
 from .tracking import tracking_drift
 from .trajectories import EncodedEpisodes, EpisodeReader, episode_metadata
 
@@ -297,6 +299,18 @@ def write_document(manifest_path: Path, out: Path, command: str) -> Path:
             "where the run kept none).",
             f"![Success rates with Wilson 95% intervals]({SUCCESS_PLOT})",
         ]
+        progress = [
+            row for run in manifest["rows"] for row in progress_rows(run["label"], base / run["eval_dir"])
+        ]
+        if progress:
+            sections += [
+                "## Staged progress",
+                format_progress(progress),
+                "How far the episodes got, from each episode's highest staged reward (robosuite's shaping, "
+                "`lerobot_slotmpc/evaluation/stages.py`): the episodes that reached each stage, and the median "
+                "over episodes of the gripper's closest approach to the object, read off the reaching term of "
+                "those that grasped nothing (0 for those that did).",
+            ]
     if manifest["paired"]:
         eval_dirs = {run["label"]: base / run["eval_dir"] for run in manifest["rows"]}
         paired = [

@@ -115,6 +115,24 @@ def test_paired_rows_compare_two_runs_episode_by_episode(tmp_path):
     text = (tmp_path / "docs" / "results.md").read_text()
     assert "## Paired comparisons" in text
     assert "| gradient | prior | button-press-v3 | 1 | 2 | 0 | 1 | 0.5 |" in text
+    assert "## Staged progress" not in text  # Meta-World's dense reward has no stages
+
+
+def test_robosuite_runs_get_their_staged_progress(tmp_path):
+    rewards = [0.1, 0.3, 0.6, 1.0]  # reached, grasped, lifted, stacked
+    write_eval_dir(tmp_path / "prior", [False, False, False, True], max_rewards=rewards, task="stack")
+    row = {
+        "label": "prior",
+        "eval_dir": "prior",
+        "train_commands": [],
+        "hardware": "cpu",
+        "training_time": "1",
+    }
+    (tmp_path / "manifest.json").write_text(json.dumps({"rows": [row]}))
+    main([str(tmp_path / "manifest.json"), "--out", str(tmp_path / "docs")])
+    text = (tmp_path / "docs" / "results.md").read_text()
+    assert "| method | task | successes/n | grasped | lifted | mean highest reward |" in text
+    assert "| prior | stack | 1/4 | 3 | 2 | 0.500 | 0.0 cm |" in text
 
 
 def test_decomposition_entries_give_a_table_of_scores_and_drift(tiny_checkpoint, metaworld_eval, tmp_path):
