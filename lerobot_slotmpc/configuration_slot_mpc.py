@@ -127,6 +127,9 @@ class SlotMPCConfig(GoalImageConfig):
     # ... and how their terms are averaged: "object" (each object alike, so a small object's pixels weigh
     # more) or "pixel" (a segmentation cross-entropy, every pixel alike).
     savi_mask_loss_average: str = "object"
+    # ... and the weight of a soft Dice term added to each object's (0: off), which penalises a slot's mask
+    # for spreading beyond its object in proportion to the object's size, as the log probability does not.
+    savi_mask_loss_dice_weight: float = 0.0
     # ... and what they supervise: None, each simulator object (the ids of the dataset's
     # meta/slotmpc_masks.json) on its own; or, per id, the target it joins, e.g. [0, 0, 1, 1, 2, 3] for
     # [background, table, robot arm, gripper, cube A, cube B]: scene, robot and each cube, as many targets as
@@ -217,7 +220,11 @@ class SlotMPCConfig(GoalImageConfig):
             ):
                 require_choice(name, value, choices)
             self._check_counts()
-            for name in ("savi_mask_loss_weight", "savi_attention_mask_loss_weight"):
+            for name in (
+                "savi_mask_loss_weight",
+                "savi_attention_mask_loss_weight",
+                "savi_mask_loss_dice_weight",
+            ):
                 if getattr(self, name) < 0:
                     raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}.")
             if self.savi_mask_groups is not None and min(self.savi_mask_groups, default=-1) < 0:

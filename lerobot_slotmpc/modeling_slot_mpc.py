@@ -13,7 +13,7 @@ from .checkpoint_weights import load_checkpoint
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .goal_image import GoalPicture, observed_images, timed_first_action
 from .models import ActionConditionedPredictor, HolisticAutoencoder, SAVi, SceneModel, SlotPolicy
-from .models.mask_supervision import group_object_ids, matched_mask_nll
+from .models.mask_supervision import group_object_ids, matched_mask_loss
 from .models.slot_metric import SlotStandardization, SlotWhitening
 from .planning import Planner, decode_predicted_latents
 
@@ -267,8 +267,13 @@ class SlotMPCPolicy(PreTrainedPolicy):
         ):
             if weight:
                 ids = self._object_ids(batch, f"savi_{name}_weight")
-                mask_loss = matched_mask_nll(
-                    masks, ids, valid, config.savi_mask_loss_unmatched, config.savi_mask_loss_average
+                mask_loss = matched_mask_loss(
+                    masks,
+                    ids,
+                    valid,
+                    config.savi_mask_loss_unmatched,
+                    config.savi_mask_loss_average,
+                    config.savi_mask_loss_dice_weight,
                 )
                 loss = loss + weight * mask_loss
                 info[name] = mask_loss.item()

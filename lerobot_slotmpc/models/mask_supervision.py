@@ -6,7 +6,9 @@ objects. With more objects than slots the objects that fit worst stay unmatched:
 the slot that fits it best (`unmatched="best_slot"`), so that every pixel is supervised and no slot can
 spread over an unmatched object (such as the background) at no cost. Averaged per object, a small object's
 pixels weigh more than a large one's, so a slot may cover a small object generously; averaged per pixel
-(`average="pixel"`), the loss is a segmentation cross-entropy, every pixel alike. The masks can be
+(`average="pixel"`), the loss is a segmentation cross-entropy, every pixel alike. A soft Dice term
+(`dice_weight`), 1 - 2 |mask * object| / (|mask| + |object|), adds what the log probability leaves out: the
+cost of a slot spreading beyond its object, relative to the object's size. The masks can be
 the decoder's or Slot Attention's (on the coarser feature grid: the object ids are resized to the masks'
 grid, nearest pixel). Objects can also be supervised together, as one target (`group_object_ids`), so that
 there are no more targets than slots and the matching leaves no object over. Only training uses it: a
@@ -35,16 +37,18 @@ def group_object_ids(object_ids: Tensor, groups: list[int]) -> Tensor:
     return torch.as_tensor(groups, device=object_ids.device)[object_ids.long()]
 
 
-def matched_mask_nll(
+def matched_mask_loss(
     slot_masks: Tensor,
     object_ids: Tensor,
     valid: Tensor,
     unmatched: str = "unsupervised",
     average: str = "object",
+    dice_weight: float = 0.0,
     eps: float = 1e-6,
 ) -> Tensor:
-    """-log(mask of the object's slot), averaged over each supervised object's pixels and then over the
-    objects of all frames ("object"), or over all their pixels ("pixel").
+    """-log(mask of the object's slot), averaged over each supervised object's pixels, plus `dice_weight`
+    times the soft Dice loss of the object and its slot's mask; averaged over the objects of all frames
+    ("object"), or weighted by their pixels ("pixel").
 
     Args:
         slot_masks: (B, T, N, 1, H, W) slot masks summing to 1 over N.
@@ -53,6 +57,7 @@ def matched_mask_nll(
         valid: (B, T) bool, the frames that count.
         unmatched: one of `UNMATCHED_OBJECTS`, for the objects left over when there are more than slots.
         average: one of `MASK_LOSS_AVERAGES`.
+        dice_weight: weight of the soft Dice term (0: the log probability alone).
     """
     if object_ids.shape[-2:] != slot_masks.shape[-2:]:
         object_ids = torch.nn.functional.interpolate(
@@ -77,6 +82,10 @@ def matched_mask_nll(
     if not frames:
         return mean_nll.sum() * 0
     supervised = mean_nll[frames, objects, slots]
+    if dice_weight:
+        overlap = (one_hot[frames, objects] * masks[frames, slots]).sum(-1)
+        dice = 1 - 2 * overlap / (pixels[frames, objects] + masks[frames, slots].sum(-1))
+        supervised = supervised + dice_weight * dice
     if average == "object":
         return supervised.mean()
     weights = pixels[frames, objects]

@@ -7,7 +7,7 @@ import torch
 
 from lerobot_slotmpc import SlotMPCPolicy
 from lerobot_slotmpc.config_errors import ConfigError
-from lerobot_slotmpc.models.mask_supervision import group_object_ids, matched_mask_nll
+from lerobot_slotmpc.models.mask_supervision import group_object_ids, matched_mask_loss
 from tests.policy.helpers import tiny_config
 
 IDS = torch.tensor([[0, 0, 1, 1], [0, 0, 1, 1], [2, 2, 2, 2], [2, 2, 2, 2]])[None, None]  # (1, 1, 4, 4)
@@ -27,19 +27,30 @@ def halves_ids() -> torch.Tensor:
 
 
 def test_perfect_masks_give_zero_in_any_slot_order():
-    assert matched_mask_nll(masks_of(IDS, [0, 1, 2]), IDS, VALID) == 0
-    assert matched_mask_nll(masks_of(IDS, [2, 0, 1]), IDS, VALID) == 0
+    assert matched_mask_loss(masks_of(IDS, [0, 1, 2]), IDS, VALID) == 0
+    assert matched_mask_loss(masks_of(IDS, [2, 0, 1]), IDS, VALID) == 0
 
 
 def test_uniform_masks_give_log_of_the_slot_count():
     uniform = torch.full((1, 1, 3, 1, 4, 4), 1 / 3)
-    torch.testing.assert_close(matched_mask_nll(uniform, IDS, VALID), torch.tensor(math.log(3)))
+    torch.testing.assert_close(matched_mask_loss(uniform, IDS, VALID), torch.tensor(math.log(3)))
+
+
+def test_the_dice_term_is_one_minus_twice_the_overlap_over_the_sizes():
+    assert matched_mask_loss(masks_of(IDS, [1, 2, 0]), IDS, VALID, dice_weight=1.0) == 0
+    # Uniform masks over 16 pixels: each slot's mask sums to 16/3 and holds a third of its object.
+    dice = [1 - 2 * (size / 3) / (size + 16 / 3) for size in (4, 4, 8)]
+    uniform = torch.full((1, 1, 3, 1, 4, 4), 1 / 3)
+    loss = matched_mask_loss(uniform, IDS, VALID, dice_weight=0.5)
+    torch.testing.assert_close(loss, torch.tensor(math.log(3) + 0.5 * sum(dice) / 3))
+    with pytest.raises(ConfigError, match="savi_mask_loss_dice_weight must be >= 0"):
+        tiny_config(savi_mask_loss_dice_weight=-1.0)
 
 
 def test_with_more_objects_than_slots_the_best_fitting_objects_are_matched():
     two_slots = masks_of(IDS, [0, 2]).clamp(min=1e-3)
     two_slots = two_slots / two_slots.sum(dim=2, keepdim=True)
-    loss = matched_mask_nll(two_slots, IDS, VALID)  # objects 0 and 2 fit, object 1 stays unmatched
+    loss = matched_mask_loss(two_slots, IDS, VALID)  # objects 0 and 2 fit, object 1 stays unmatched
     assert loss < 0.01
 
 
@@ -48,12 +59,12 @@ def test_best_slot_supervises_the_objects_left_over_and_a_slot_that_spreads_over
     spread = masks_of(IDS, [0, 2]).clamp(min=1e-3)
     spread[:, :, 0][:, :, :, IDS[0, 0] == 1] = 1.0
     spread = spread / spread.sum(dim=2, keepdim=True)
-    assert matched_mask_nll(spread, IDS, VALID, "best_slot") < 0.01  # object 1 joins slot 0: no cost
+    assert matched_mask_loss(spread, IDS, VALID, "best_slot") < 0.01  # object 1 joins slot 0: no cost
     confined = masks_of(IDS, [0, 2]).clamp(min=1e-3)  # no slot covers object 1
     confined = confined / confined.sum(dim=2, keepdim=True)
-    assert matched_mask_nll(confined, IDS, VALID) < 0.01  # left unsupervised: no cost either
+    assert matched_mask_loss(confined, IDS, VALID) < 0.01  # left unsupervised: no cost either
     # Supervised: object 1's pixels are split evenly between the slots, -log(1/2), averaged over 3 objects.
-    loss = matched_mask_nll(confined, IDS, VALID, "best_slot")
+    loss = matched_mask_loss(confined, IDS, VALID, "best_slot")
     torch.testing.assert_close(loss, torch.tensor(math.log(2) / 3), atol=0.01, rtol=0)
 
 
@@ -63,9 +74,9 @@ def test_grouped_objects_are_one_target_so_none_is_left_over():
     # Two slots that draw objects 0 and 1 and miss object 2: free while object 2 is left over, not grouped.
     missing = masks_of(IDS, [0, 1]).clamp(min=1e-3)
     missing = missing / missing.sum(dim=2, keepdim=True)
-    assert matched_mask_nll(missing, IDS, VALID) < 0.01
-    assert matched_mask_nll(missing, grouped, VALID) > 1
-    assert matched_mask_nll(masks_of(grouped, [1, 0]), grouped, VALID) == 0
+    assert matched_mask_loss(missing, IDS, VALID) < 0.01
+    assert matched_mask_loss(missing, grouped, VALID) > 1
+    assert matched_mask_loss(masks_of(grouped, [1, 0]), grouped, VALID) == 0
 
 
 def test_mask_groups_must_name_every_id_of_the_masks():
@@ -79,7 +90,7 @@ def test_pixel_averaging_weighs_every_pixel_alike():
     # Object 1 (4 pixels) split evenly between two slots, objects 0 (4 pixels) and 2 (8 pixels) perfect.
     confined = masks_of(IDS, [0, 2]).clamp(min=1e-3)
     confined = confined / confined.sum(dim=2, keepdim=True)
-    loss = matched_mask_nll(confined, IDS, VALID, "best_slot", "pixel")
+    loss = matched_mask_loss(confined, IDS, VALID, "best_slot", "pixel")
     torch.testing.assert_close(loss, torch.tensor(math.log(2) * 4 / 16), atol=0.01, rtol=0)
 
 
@@ -97,7 +108,7 @@ def test_invalid_frames_do_not_count_and_the_loss_has_a_gradient():
     good = masks_of(IDS, [0, 1, 2])
     with torch.no_grad():
         logits[:, :1] += 10 * good  # frame 0 is nearly perfect, frame 1 uniform but padded
-    loss = matched_mask_nll(logits.softmax(dim=2), ids, torch.tensor([[True, False]]))
+    loss = matched_mask_loss(logits.softmax(dim=2), ids, torch.tensor([[True, False]]))
     assert loss < 0.01
     loss.backward()
     assert logits.grad[:, 0].abs().sum() > 0 and logits.grad[:, 1].abs().sum() == 0
@@ -106,7 +117,9 @@ def test_invalid_frames_do_not_count_and_the_loss_has_a_gradient():
 def test_object_ids_at_a_finer_resolution_are_resized_to_the_masks():
     fine_ids = IDS.repeat_interleave(2, dim=-1).repeat_interleave(2, dim=-2)  # (1, 1, 8, 8)
     masks = masks_of(IDS, [2, 0, 1]).clamp(min=1e-3).softmax(dim=2)
-    torch.testing.assert_close(matched_mask_nll(masks, fine_ids, VALID), matched_mask_nll(masks, IDS, VALID))
+    torch.testing.assert_close(
+        matched_mask_loss(masks, fine_ids, VALID), matched_mask_loss(masks, IDS, VALID)
+    )
 
 
 def test_savi_stage_adds_the_mask_loss_and_names_the_builder_flag_when_masks_are_missing():
