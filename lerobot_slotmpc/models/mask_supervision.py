@@ -83,8 +83,9 @@ def matched_mask_loss(
         return mean_nll.sum() * 0
     supervised = mean_nll[frames, objects, slots]
     if dice_weight:
-        overlap = (one_hot[frames, objects] * masks[frames, slots]).sum(-1)
-        dice = 1 - 2 * overlap / (pixels[frames, objects] + masks[frames, slots].sum(-1))
+        slot_mask = masks[frames, slots]
+        overlap = (one_hot[frames, objects] * slot_mask).sum(-1)
+        dice = 1 - 2 * overlap / (pixels[frames, objects] + slot_mask.sum(-1))
         supervised = supervised + dice_weight * dice
     if average == "object":
         return supervised.mean()
