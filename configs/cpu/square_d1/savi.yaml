@@ -42,13 +42,11 @@ policy:
   # up to it, where the scene changes 0.0025-0.0067 over 8 steps.
   slot_burn_in: 8
   goal_tracking_steps: 8
-  # Gradient MPC: Adam, step 0.2, on the cost whitened by how the slots move in cOCVP's training data (the
-  # paper's: plain steps of 0.001 on the Euclidean cost). Chosen on button-press-v3's validation split
-  # (docs/cpu_mask_supervised, session 14): 8/20 episodes, against 0/20 for Adam 0.2 on the Euclidean cost
-  # and 6/20 for the prior alone; the paper's step leaves the prior's action unchanged.
-  cost_metric: whitened
-  gradient_optimizer: adam
-  gradient_step_size: 0.2
+  # Gradient MPC plans with the paper's step (plain steps of 0.001 on the Euclidean cost), as on the other
+  # three profiles. On square_d1's validation split (docs/cpu_profile/square_d1, sessions 19-20) every
+  # setting that moved the action moved it away from the demonstration (Adam 0.2 on the whitened cost, the
+  # earlier choice carried over from button-press-v3: distance 1.55 -> 2.09), and on stack the same setting
+  # lowered the highest staged reward in all 20 validation episodes.
 batch_size: 8
 num_workers: 2
 steps: 2000
