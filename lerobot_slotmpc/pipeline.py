@@ -397,9 +397,9 @@ def main(argv: list[str] | None = None) -> None:
         decomposition.append(
             entry | {"lever": lever, "training": f"SAVi {savi_minutes:.0f} min, {describe_hardware()}"}
         )
-    # Does planning change outcomes? Gradient MPC against its own prior, on the same episodes.
-    pairs = {"gradient", "none"} <= set(selected) and job.episodes_of("gradient") == job.episodes_of("none")
-    paired = [["gradient", "none"]] if pairs else []
+    # Does planning change outcomes? Each planner against its own prior, on the episodes both ran.
+    planners = ("gradient", "mppi", "wo_policy")
+    paired = [[row, "none"] for row in planners if row in selected] if "none" in selected else []
     content = {
         "rows": rows,
         "paired": [[ROWS[row].label for row in pair] for pair in paired],

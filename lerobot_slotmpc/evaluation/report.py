@@ -20,11 +20,11 @@ from pathlib import Path
 
 PLANNING_TIMES_FILE = "planning_times.jsonl"
 PAIRED_CAPTION = (
-    "Two runs on the same evaluation episodes: episodes both, only one or neither solved, and the two-sided "
-    "exact McNemar p-value of the difference (a binomial test of the discordant episodes); then the episodes "
-    "in which each run's highest reward was the higher one (ties left out) and the two-sided sign test of "
-    "those counts, which tells runs apart where neither solves an episode (n/a where a run, or a page written "
-    "before these columns, has none)."
+    "Two runs on the same evaluation episodes (where one ran fewer, on those: the first episodes of both): "
+    "episodes both, only one or neither solved, and the two-sided exact McNemar p-value of the difference (a "
+    "binomial test of the discordant episodes); then the episodes in which each run's highest reward was the "
+    "higher one (ties left out) and the two-sided sign test of those counts, which tells runs apart where "
+    "neither solves an episode (n/a where a run, or a page written before these columns, has none)."
 )
 
 
@@ -116,17 +116,16 @@ def sign_test(wins_a: int, wins_b: int) -> float:
 def paired_rows(a: tuple[str, Path], b: tuple[str, Path]) -> list[dict]:
     """Two runs on the same episodes, per task both ran: how many episodes both, only one or neither solved,
     with the exact McNemar p-value of the difference, and in how many episodes each run's highest reward was
-    the higher one (ties left out), with the sign test's p-value (None where a run recorded no rewards)."""
+    the higher one (ties left out), with the sign test's p-value (None where a run recorded no rewards).
+
+    lerobot-eval seeds episode i of every run alike (its start seed plus i, whatever the batch size), so a
+    run of fewer episodes is compared with the other on its episodes, the first ones of both."""
     (label_a, dir_a), (label_b, dir_b) = a, b
     metrics_a, metrics_b = episode_metrics(dir_a), episode_metrics(dir_b)
     out = []
     for task in [task for task in metrics_a if task in metrics_b]:
-        successes_a, successes_b = metrics_a[task]["successes"], metrics_b[task]["successes"]
-        if len(successes_a) != len(successes_b):
-            raise ValueError(
-                f"{dir_a} and {dir_b} ran {len(successes_a)} and {len(successes_b)} episodes of "
-                f"{task}: a paired comparison needs the same evaluation episodes (same --eval.n_episodes)"
-            )
+        episodes = min(len(metrics_a[task]["successes"]), len(metrics_b[task]["successes"]))
+        successes_a, successes_b = (m[task]["successes"][:episodes] for m in (metrics_a, metrics_b))
         pairs = [(bool(x), bool(y)) for x, y in zip(successes_a, successes_b, strict=True)]
         only_a = sum(x and not y for x, y in pairs)
         only_b = sum(y and not x for x, y in pairs)
@@ -144,7 +143,7 @@ def paired_rows(a: tuple[str, Path], b: tuple[str, Path]) -> list[dict]:
             "higher_b": None,
             "reward_p_value": None,
         }
-        rewards_a, rewards_b = metrics_a[task].get("max_rewards"), metrics_b[task].get("max_rewards")
+        rewards_a, rewards_b = (m[task].get("max_rewards", [])[:episodes] for m in (metrics_a, metrics_b))
         if rewards_a and rewards_b:
             higher_a = sum(x > y for x, y in zip(rewards_a, rewards_b, strict=True))
             higher_b = sum(y > x for x, y in zip(rewards_a, rewards_b, strict=True))

@@ -84,16 +84,17 @@ def test_sign_test_is_the_two_sided_binomial_test_of_the_discordant_episodes(onl
     assert sign_test(only_b, only_a) == pytest.approx(expected)
 
 
-def test_paired_rows_count_each_direction_and_need_the_same_episodes(tmp_path):
+def test_paired_rows_count_each_direction_on_the_episodes_both_ran(tmp_path):
     a = write_eval_dir(tmp_path / "a", [True, True, False, False, True, False])
     b = write_eval_dir(tmp_path / "b", [True, False, True, False, False, False])
     (row,) = paired_rows(("A", a), ("B", b))
     assert (row["both"], row["only_a"], row["only_b"], row["neither"]) == (1, 2, 1, 2)
     assert row["p_value"] == pytest.approx(sign_test(2, 1))
     assert row["reward_p_value"] is None  # neither run recorded its rewards
-    shorter = write_eval_dir(tmp_path / "c", [True, False])
-    with pytest.raises(ValueError, match="same evaluation episodes"):
-        paired_rows(("A", a), ("C", shorter))
+    shorter = write_eval_dir(tmp_path / "c", [False, True])  # the first two episodes of a longer run
+    for first, second in ((("A", a), ("C", shorter)), (("C", shorter), ("A", a))):
+        (row,) = paired_rows(first, second)
+        assert (row["both"], row["only_a"] + row["only_b"], row["neither"]) == (1, 1, 0)
 
 
 def test_cli_prints_the_paired_table_and_rejects_unknown_labels(tmp_path, capsys):
