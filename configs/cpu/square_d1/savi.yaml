@@ -29,10 +29,13 @@ policy:
   policy_mlp_dim: 512
   savi_frames: 4
   # SAVi learns from the simulator's object masks, a lever that reads the simulator in training only
-  # (select_action needs just the camera frame and the goal image). stack, tracked through the evaluation
-  # episodes (docs/decomposition): FG-ARI / mBO 0.42 / 0.30 at step 2000 of this schedule. Supervising the
-  # objects the matching leaves over (best_slot, the Meta-World profiles') gave no gain on stack.
+  # (select_action needs just the camera frame and the goal image). Each of the 7 objects the matching leaves
+  # over (4 slots) joins the slot that fits it best, as in the Meta-World profiles: left unsupervised (the
+  # stack profile's choice), the matching supervised the small objects inside slots spread over the scene
+  # and left the table to no slot; tracked FG-ARI / mBO on the evaluation episodes rose from 0.123 / 0.176
+  # to 0.573 / 0.360 (2400 steps, docs/cpu_profile/square_d1_session30).
   savi_mask_loss_weight: 1.0
+  savi_mask_loss_unmatched: best_slot
   savi_lr: 0.0004
   savi_warmup_steps: 150
   mppi_horizon: 8  # the dynamics is trained on 8-step rollouts here
