@@ -202,9 +202,21 @@ def training_progress(out: Path) -> tuple[int, int] | None:
     return json.loads(state.read_text())["step"], json.loads(config.read_text())["steps"]
 
 
+def training_threads(config_file: Path) -> list[str]:
+    """An `env OMP_NUM_THREADS=N` prefix that leaves the training's data-loading workers a core each (N at
+    least 1), or none where the config has no workers or OMP_NUM_THREADS is set already. On a 2-core CPU with
+    2 workers, one thread trained SAVi, cOCVP and the prior in 19-28% less time than two (README)."""
+    workers = yaml.safe_load(config_file.read_text()).get("num_workers", 0)
+    if not workers or "OMP_NUM_THREADS" in os.environ:
+        return []
+    return ["env", f"OMP_NUM_THREADS={max(1, (os.cpu_count() or 1) - workers)}"]
+
+
 def lerobot_train(job: Job, name: str, config: str, steps: int | None, out: Path, *extra: str) -> Step:
     """Train one model into `out` (skipped once finished; a stopped run resumes from its last checkpoint)."""
-    command = [str(BIN / "lerobot-train"), f"--config_path={job.configs / f'{config}.yaml'}"]
+    config_file = job.configs / f"{config}.yaml"
+    threads = training_threads(config_file)
+    command = [*threads, str(BIN / "lerobot-train"), f"--config_path={config_file}"]
     command += [f"--dataset.root={job.data / TRAINING_DATA[config]}", f"--output_dir={out}"]
     if steps is not None:
         command += [f"--steps={steps}", f"--save_freq={min(steps, CHECKPOINT_EVERY)}", "--log_freq=50"]
@@ -213,7 +225,11 @@ def lerobot_train(job: Job, name: str, config: str, steps: int | None, out: Path
     if progress is None or progress[0] >= progress[1]:
         return run(name, command, checkpoint_of(out), job.logs)
     print(f"[resume] {name} from step {progress[0]} of {progress[1]}", flush=True)
-    resume = [str(BIN / "lerobot-train"), f"--config_path={checkpoint_of(out) / 'train_config.json'}"]
+    resume = [
+        *threads,
+        str(BIN / "lerobot-train"),
+        f"--config_path={checkpoint_of(out) / 'train_config.json'}",
+    ]
     return run(name, command, None, job.logs, resume=[*resume, "--resume=true"], resumed_from=progress[0])
 
 

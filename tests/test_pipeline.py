@@ -149,6 +149,28 @@ def test_set_changes_every_slot_mpc_stage_and_is_listed_for_the_page(monkeypatch
     )
 
 
+def test_training_leaves_its_data_loading_workers_a_core_each(monkeypatch, tmp_path):
+    commands = {}
+    monkeypatch.setattr(pipeline, "run", lambda name, command, *_, **__: commands.setdefault(name, command))
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    monkeypatch.setattr(pipeline.os, "cpu_count", lambda: 2)
+    job, _ = parse_job(["--output", str(tmp_path)])
+    pipeline.train_model(job, "slot_mpc")  # the cpu configs load their data with 2 workers
+    for stage in ("savi", "dynamics", "policy"):
+        assert commands[f"train {stage}"][:3] == [
+            "env",
+            "OMP_NUM_THREADS=1",
+            str(pipeline.BIN / "lerobot-train"),
+        ]
+    monkeypatch.setattr(pipeline.os, "cpu_count", lambda: 16)
+    assert pipeline.training_threads(job.configs / "savi.yaml") == ["env", "OMP_NUM_THREADS=14"]
+    without_workers = tmp_path / "config.yaml"
+    without_workers.write_text("num_workers: 0\n")
+    assert pipeline.training_threads(without_workers) == []
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")  # the user's choice is kept
+    assert pipeline.training_threads(job.configs / "savi.yaml") == []
+
+
 @pytest.mark.slow
 def test_a_stopped_training_resumes_from_its_last_checkpoint(monkeypatch, capsys, tmp_path):
     """Stopped between its checkpoints, a stage continues from the last one and ends as an unbroken run."""
