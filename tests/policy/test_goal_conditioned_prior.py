@@ -53,7 +53,9 @@ def test_the_prior_alone_acts_toward_the_goal_image_only_when_goal_conditioned(g
     policy.reset()
     other_goal = observation | {"observation.images.goal": random_observation(seed=1)["observation.image"]}
     changed = (policy.select_action(other_goal) - first).abs().max()
-    assert changed > 1e-4 if goal_conditioned else changed == 0
+    # Any change shows the goal reaches the action (without it the action is bit for bit the same); at
+    # random initialisation the change is small (2e-5 to 1.4e-3 over 40 seeds), so no threshold above zero.
+    assert changed > 0 if goal_conditioned else changed == 0
 
 
 @pytest.mark.parametrize("planner", ["gradient", "mppi"])
