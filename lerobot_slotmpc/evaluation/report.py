@@ -190,17 +190,20 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--paired",
         nargs=2,
+        action="append",
+        default=[],
         metavar=("LABEL_A", "LABEL_B"),
-        help="also compare two of the runs episode by episode (both on the same evaluation episodes)",
+        help="also compare two of the runs episode by episode (both on the same evaluation episodes); "
+        "repeatable",
     )
     args = parser.parse_args(argv)
     runs = dict(parse_run(run) for run in args.runs)
     print(format_table([row for label, eval_dir in runs.items() for row in rows(label, eval_dir)]))
+    unknown = [label for pair in args.paired for label in pair if label not in runs]
+    if unknown:
+        parser.error(f"--paired names {unknown}, which are not among the runs' labels {list(runs)}")
     if args.paired:
-        unknown = [label for label in args.paired if label not in runs]
-        if unknown:
-            parser.error(f"--paired names {unknown}, which are not among the runs' labels {list(runs)}")
-        print(format_paired(paired_rows(*((label, runs[label]) for label in args.paired))))
+        print(format_paired([row for a, b in args.paired for row in paired_rows((a, runs[a]), (b, runs[b]))]))
 
 
 if __name__ == "__main__":

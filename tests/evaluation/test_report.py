@@ -97,14 +97,26 @@ def test_paired_rows_count_each_direction_on_the_episodes_both_ran(tmp_path):
         assert (row["both"], row["only_a"] + row["only_b"], row["neither"]) == (1, 1, 0)
 
 
-def test_cli_prints_the_paired_table_and_rejects_unknown_labels(tmp_path, capsys):
+def test_cli_prints_every_paired_table_row_and_rejects_unknown_labels(tmp_path, capsys):
     a = write_eval_dir(tmp_path / "a", [True, False, False])
     b = write_eval_dir(tmp_path / "b", [True, True, True])
-    main([f"gradient={a}", f"none={b}", "--paired", "gradient", "none"])
-    assert (
-        "| gradient | none | button-press-v3 | 1 | 0 | 2 | 0 | 0.5 | n/a | n/a | n/a |"
-        in capsys.readouterr().out
+    c = write_eval_dir(tmp_path / "c", [False, False, True])
+    main(
+        [
+            f"gradient={a}",
+            f"none={b}",
+            f"mppi={c}",
+            "--paired",
+            "gradient",
+            "none",
+            "--paired",
+            "mppi",
+            "none",
+        ]
     )
+    out = capsys.readouterr().out
+    assert "| gradient | none | button-press-v3 | 1 | 0 | 2 | 0 | 0.5 | n/a | n/a | n/a |" in out
+    assert "| mppi | none | button-press-v3 | 1 | 0 | 2 | 0 | 0.5 | n/a | n/a | n/a |" in out
     with pytest.raises(SystemExit):
         main([f"gradient={a}", "--paired", "gradient", "mppi"])
     assert "not among the runs' labels" in capsys.readouterr().err
