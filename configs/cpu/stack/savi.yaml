@@ -32,9 +32,9 @@ policy:
   # (select_action needs just the camera frame and the goal image). stack, tracked through the evaluation
   # episodes (docs/decomposition): FG-ARI / mBO 0.42 / 0.30 at step 2000 of this schedule. Supervising the
   # objects the matching leaves over (best_slot, the Meta-World profiles') gave no gain on stack.
-  # Trained 7200 steps (pipeline --savi-steps 7200; 33 min on a 2-core AMD EPYC) it reaches tracked FG-ARI /
-  # mBO 0.699 / 0.410 against 0.692 / 0.371 after 2400 (docs/cpu_profile/stack_savi_steps); the stack rows on
-  # the results pages still use 2400.
+  # Trained 7200 steps (lerobot-train --steps=7200; the pipeline's --savi-steps 7200; 33 min on a 2-core AMD
+  # EPYC) it reaches tracked FG-ARI / mBO 0.699 / 0.410 against 0.692 / 0.371 after 2400
+  # (docs/cpu_profile/stack_savi_steps); the stack rows on the results pages still use 2400.
   savi_mask_loss_weight: 1.0
   savi_lr: 0.0004
   savi_warmup_steps: 150
