@@ -32,9 +32,8 @@ policy:
   # (select_action needs just the camera frame and the goal image). stack, tracked through the evaluation
   # episodes (docs/decomposition): FG-ARI / mBO 0.42 / 0.30 at step 2000 of this schedule. Supervising the
   # objects the matching leaves over (best_slot, the Meta-World profiles') gave no gain on stack.
-  # Trained 7200 steps (lerobot-train --steps=7200; the pipeline's --savi-steps 7200; 33 min on a 2-core AMD
-  # EPYC) it reaches tracked FG-ARI / mBO 0.699 / 0.410 against 0.692 / 0.371 after 2400
-  # (docs/cpu_profile/stack_savi_steps); the stack rows on the results pages still use 2400.
+  # The profile trains 7200 steps (33 min alone on a 2-core AMD EPYC): tracked FG-ARI / mBO 0.699 / 0.410
+  # against 0.692 / 0.371 after 2400 on the same data (docs/cpu_profile/stack_savi_steps).
   savi_mask_loss_weight: 1.0
   savi_lr: 0.0004
   savi_warmup_steps: 150
@@ -54,8 +53,8 @@ policy:
   # 20 validation episodes (and in 45-50 of 50 evaluation episodes from each prior it was run from).
 batch_size: 8
 num_workers: 2
-steps: 2000
-save_freq: 1000
+steps: 7200
+save_freq: 1200
 log_freq: 50
 output_dir: outputs/cpu/stack/savi
 job_name: cpu_stack_savi
