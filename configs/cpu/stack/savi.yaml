@@ -30,7 +30,7 @@ policy:
   savi_frames: 4
   # SAVi learns from the simulator's object masks, a lever that reads the simulator in training only
   # (select_action needs just the camera frame and the goal image). stack, tracked through the evaluation
-  # episodes (docs/decomposition): FG-ARI / mBO 0.42 / 0.30 at step 2000 of this schedule. Supervising the
+  # episodes (docs/decomposition): FG-ARI / mBO 0.42 / 0.30 after a 2000-step schedule. Supervising the
   # objects the matching leaves over (best_slot, the Meta-World profiles') gave no gain on stack.
   # The profile trains 7200 steps (33 min alone on a 2-core AMD EPYC): tracked FG-ARI / mBO 0.699 / 0.410
   # against 0.692 / 0.371 after 2400 on the same data (docs/cpu_profile/stack_savi_steps).
