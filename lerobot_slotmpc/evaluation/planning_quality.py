@@ -25,6 +25,10 @@ A setting is the checkpoint's planner config with `--set` applied, then one `--c
 - recorded plan preferred: the fraction of problems where the recorded actions over the planner's horizon
   have a lower predicted goal cost than the initial plan (problems too near their episode's end not
   counted): whether the model and objective rank a demonstration above the prior at all;
+- recorded progress: the fraction of problems where the episode's own slots the planner's horizon later
+  (tracked from the recorded frames, no model involved) have a lower goal cost than the problem's slots:
+  whether the objective itself counts the recorded episode's next steps as progress toward its goal (near
+  one half, no planner minimising it can follow the demonstration over that horizon);
 - ms per plan: the median time of one plan (not counting the measurements).
 
 One line per setting, then the result as one JSON object on the last line.
@@ -88,17 +92,39 @@ def predicted_cost(planner: Planner, slots: Tensor, goal_slots: Tensor, plan: Te
     return planner.goal_cost(goal_slots)(planner.dynamics.rollout(slots, plan)[:, -1:])[:, 0]
 
 
+def recorded_progress(planner: Planner, slots: Tensor, goal_slots: Tensor, later: Tensor) -> Tensor:
+    """1 where the recorded slots `later` (1, N, D), the planner's horizon after a problem's slots (1, N, D),
+    have a lower goal cost than they, else 0; NaN where the episode ends before (`later` not finite)."""
+    if not later.isfinite().all():
+        return slots.new_full((1,), torch.nan)
+    cost = planner.goal_cost(goal_slots)(torch.stack([slots, later], dim=1))[0]
+    return (cost[1] < cost[0]).float()[None]
+
+
 def measure(
-    planner: Planner, slots: Tensor, goal_slots: Tensor, recorded: Tensor | None = None
+    planner: Planner,
+    slots: Tensor,
+    goal_slots: Tensor,
+    recorded: Tensor | None = None,
+    recorded_slots: Tensor | None = None,
 ) -> dict[str, Tensor]:
     """Plan each of B problems (slots and goal slots (B, N, D)) alone; per problem: the initial and planned
     costs (B,), the executed action's absolute change (B, A), the initial plan's gradient norm (B,), the
     seconds the plan took (B,), and with the `recorded` actions from each problem's step on (B, L, A; NaN
     past the episode's end) `toward_recorded`'s (B,) values and whether the recorded plan is preferred
-    (1 or 0; NaN where fewer than the planner's horizon of actions are recorded)."""
+    (1 or 0; NaN where fewer than the planner's horizon of actions are recorded). With the episodes'
+    tracked `recorded_slots` from each problem's step on (B, L + 1, N, D; NaN past the end), also
+    `recorded_progress` (B,) over the planner's horizon."""
     rows = []
     recorded = [None] * len(slots) if recorded is None else recorded.split(1)
-    for one, goal, actions in zip(slots.split(1), goal_slots.split(1), recorded, strict=True):
+    later = [None] * len(slots)
+    if recorded_slots is not None:
+        if recorded_slots.shape[1] <= planner.horizon:
+            raise ValueError(
+                f"recorded_slots hold {recorded_slots.shape[1]} steps: fewer than 1 + the horizon"
+            )
+        later = recorded_slots[:, planner.horizon].split(1)
+    for one, goal, actions, ahead in zip(slots.split(1), goal_slots.split(1), recorded, later, strict=True):
         planner.reset()
         initial = planner.initial_plan(one, goal)
         start = time.perf_counter()
@@ -120,6 +146,8 @@ def measure(
             if plan.shape[1] == planner.horizon and plan.isfinite().all():
                 preferred = (predicted_cost(planner, one, goal, plan) < initial.cost).float()
             rows[-1]["recorded_plan_preferred"] = preferred
+        if ahead is not None:
+            rows[-1]["recorded_progress"] = recorded_progress(planner, one, goal, ahead)
     return {key: torch.cat([row[key] for row in rows]) for key in rows[0]}
 
 
@@ -128,6 +156,7 @@ RECORDED = (
     "recorded_distance_initial",
     "recorded_distance_planned",
     "recorded_plan_preferred",
+    "recorded_progress",
 )
 
 
@@ -167,22 +196,28 @@ def held_out_problems(
     steps_per_episode: int,
     plan_length: int,
 ) -> tuple[Tensor, Tensor, Tensor, list[list[int]]]:
-    """Slots (P, N, D) tracked as `config` says, goal images (P, 3, S, S) and the recorded actions from each
-    problem's step on (P, plan_length, A; NaN past the episode's end) of the problems, and the steps taken
-    per episode."""
+    """Of the problems: the slots tracked as `config` says from each problem's step on (P, plan_length + 1,
+    N, D; the problem's own first), goal images (P, 3, S, S) and the recorded actions from each problem's
+    step on (P, plan_length, A), both recorded ones NaN past the episode's end; and the steps per episode."""
     device = next(policy.parameters()).device
     slots, goals, actions, steps_taken = [], [], [], []
     for episode in range(episodes):
         frames = reader.frames(episode).to(device)
         steps = problem_steps(len(frames), steps_per_episode)
-        tracked = track_episode(policy.scene, frames[None, : steps[-1] + 1], config)[0]
-        slots.append(tracked[steps])
+        tracked = track_episode(policy.scene, frames[None, : steps[-1] + plan_length + 1], config)[0]
+        slots.append(torch.stack([after(tracked, step, plan_length + 1) for step in steps]))
         goals.append(frames[-1:].expand(len(steps), -1, -1, -1))
         recorded = reader.actions(episode).to(device)
-        padded = torch.cat([recorded, recorded.new_full((plan_length, recorded.shape[1]), torch.nan)])
-        actions.append(torch.stack([padded[step : step + plan_length] for step in steps]))
+        actions.append(torch.stack([after(recorded, step, plan_length) for step in steps]))
         steps_taken.append(steps)
     return torch.cat(slots), torch.cat(goals), torch.cat(actions), steps_taken
+
+
+def after(values: Tensor, step: int, length: int) -> Tensor:
+    """values[step : step + length] along the first dim, NaN-padded to `length` past the end."""
+    window = values[step : step + length]
+    padding = window.new_full((length - len(window), *values.shape[1:]), torch.nan)
+    return torch.cat([window, padding])
 
 
 def planning_quality(
@@ -212,10 +247,11 @@ def planning_quality(
                 problems[window] = held_out_problems(
                     policy, planner.config, reader, count, steps_per_episode, length
                 )
-            slots, goal_images, recorded, steps = problems[window]
+            recorded_slots, goal_images, recorded, steps = problems[window]
+            slots = recorded_slots[:, 0]
             torch.manual_seed(0)
             goals = parse_goal(policy.scene, goal_images, slots, planner.config.goal_tracking_steps)
-            measures = measure(planner, slots, goals, recorded)
+            measures = measure(planner, slots, goals, recorded, recorded_slots)
             results.append({"setting": setting, "planner": planner.config.planner, **summarize(measures)})
     return {"problems": len(slots), "episodes": count, "steps": steps, "settings": results}
 
@@ -230,7 +266,8 @@ def format_setting(result: dict) -> str:
         f"{result['gradient_norm_mean']:.4g}, {result['ms_per_plan']:.1f} ms per plan; toward the recorded "
         f"action: cosine {result['recorded_cosine_mean']:.3f}, distance "
         f"{result['recorded_distance_initial_mean']:.4f} -> {result['recorded_distance_planned_mean']:.4f}, "
-        f"recorded plan preferred in {format_fraction(result['recorded_plan_preferred_mean'])} of problems"
+        f"recorded plan preferred in {format_fraction(result['recorded_plan_preferred_mean'])} of problems, "
+        f"recorded progress in {format_fraction(result['recorded_progress_mean'])}"
     )
 
 

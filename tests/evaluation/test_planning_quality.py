@@ -78,6 +78,10 @@ def test_cli_compares_settings_on_held_out_frames(tmp_path, tiny_checkpoint, cap
     assert still["recorded_distance_initial_mean"] == still["recorded_distance_planned_mean"] > 0
     # 6-frame episodes, problems at steps 0 and 2, a horizon of 3: every recorded plan is long enough.
     assert still["recorded_plan_preferred_mean"] in (0, 0.25, 0.5, 0.75, 1)
+    # The recorded slots 3 steps on exist for every problem; progress does not depend on the optimiser.
+    assert still["recorded_progress_mean"] in (0, 0.25, 0.5, 0.75, 1)
+    assert adam["recorded_progress_mean"] == still["recorded_progress_mean"]
+    assert lines[0].endswith(f"recorded progress in {100 * still['recorded_progress_mean']:.0f}%")
 
 
 def test_a_recorded_plan_is_preferred_where_the_model_predicts_it_nearer_the_goal(problems):
@@ -93,6 +97,18 @@ def test_a_recorded_plan_is_preferred_where_the_model_predicts_it_nearer_the_goa
     assert measures["recorded_plan_preferred"][2].isnan()
     assert summarize(measures)["recorded_plan_preferred_mean"] == 1
     assert summarize(measure(still, slots, goals, recorded[:, :1]))["recorded_plan_preferred_mean"] is None
+
+
+def test_recorded_progress_counts_where_the_episodes_own_later_slots_are_nearer_the_goal(problems):
+    policy, slots, goals = problems
+    planner = planner_with(policy, {"gradient_iterations": 0})
+    later = torch.stack([goals[0], slots[1] + 100.0, torch.full_like(slots[2], torch.nan)])
+    recorded_slots = torch.stack([slots] * planner.horizon + [later], dim=1)  # (3, H + 1, N, D)
+    measures = measure(planner, slots, goals, recorded_slots=recorded_slots)
+    torch.testing.assert_close(measures["recorded_progress"][:2], torch.tensor([1.0, 0.0]))
+    assert measures["recorded_progress"][2].isnan() and summarize(measures)["recorded_progress_mean"] == 0.5
+    with pytest.raises(ValueError, match="fewer than 1 \\+ the horizon"):
+        measure(planner, slots, goals, recorded_slots=recorded_slots[:, : planner.horizon])
 
 
 def test_toward_recorded_scores_the_change_of_the_executed_action():
