@@ -16,7 +16,8 @@ A setting is the checkpoint's planner config with `--set` applied, then one `--c
   initial plan (the prior's plan, or zeros with plan_init=zeros, rolled out over the planner's horizon; for
   MPPI the prior's noise-free plan) and of the plan the planner returns;
 - reduction: the median over problems of 1 - planned / initial cost;
-- action change: the mean and max absolute change of the executed (first) action from the initial plan's;
+- action change: the mean and max absolute change of the executed (first) action from the initial plan's,
+  and in what fraction of problems it changed at all (below one where `gradient_gate` keeps initial plans);
 - gradient norm: the mean norm of the cost's gradient with respect to the initial plan (H, A);
 - toward the recorded action (the episode's own action at that step; a demonstration on an expert split):
   the mean cosine between the executed action's change and the recorded minus the initial action (0 where
@@ -136,6 +137,7 @@ def measure(
                 "initial_cost": initial.cost,
                 "planned_cost": cost,
                 "action_change": (planned[:, 0] - initial.actions[:, 0]).abs(),
+                "changed": (planned[:, 0] != initial.actions[:, 0]).any(-1).float(),
                 "gradient_norm": initial.grad.flatten(1).norm(dim=1),
                 "seconds": torch.tensor([seconds]),
             }
@@ -175,6 +177,7 @@ def summarize(measures: dict[str, Tensor]) -> dict[str, float]:
         "median_reduction": median(reduction),
         "action_change_mean": measures["action_change"].mean().item(),
         "action_change_max": measures["action_change"].max().item(),
+        "changed_fraction": measures["changed"].mean().item(),
         "gradient_norm_mean": measures["gradient_norm"].mean().item(),
         "ms_per_plan": median(measures["seconds"]) * 1000,
     } | {f"{key}_mean": nan_to_none(measures[key].nanmean().item()) for key in RECORDED if key in measures}
@@ -261,7 +264,8 @@ def format_setting(result: dict) -> str:
     label = " ".join(f"{k}={v}" for k, v in result["setting"].items()) or "checkpoint settings"
     return (
         f"{label} [{result['planner']}]: cost {result['initial_cost']:.4g} -> {result['planned_cost']:.4g} "
-        f"(median reduction {100 * result['median_reduction']:.1f}%), first action change mean "
+        f"(median reduction {100 * result['median_reduction']:.1f}%), first action changed in "
+        f"{format_fraction(result['changed_fraction'])} of problems, change mean "
         f"{result['action_change_mean']:.4f} max {result['action_change_max']:.4f}, gradient norm "
         f"{result['gradient_norm_mean']:.4g}, {result['ms_per_plan']:.1f} ms per plan; toward the recorded "
         f"action: cosine {result['recorded_cosine_mean']:.3f}, distance "

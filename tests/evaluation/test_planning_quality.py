@@ -31,7 +31,7 @@ def problems():
 def test_zero_iterations_change_nothing_and_adam_lowers_the_cost(problems):
     policy, slots, goals = problems
     still = summarize(measure(planner_with(policy, {"gradient_iterations": 0}), slots, goals))
-    assert still["action_change_max"] == 0
+    assert still["action_change_max"] == 0 and still["changed_fraction"] == 0
     assert abs(still["median_reduction"]) < 1e-5 and still["gradient_norm_mean"] > 0
     moved = measure(
         planner_with(policy, {"gradient_optimizer": "adam", "gradient_step_size": 0.2}), slots, goals
@@ -39,6 +39,7 @@ def test_zero_iterations_change_nothing_and_adam_lowers_the_cost(problems):
     assert (moved["planned_cost"] < 0.9 * moved["initial_cost"]).all()
     torch.testing.assert_close(moved["initial_cost"].median().item(), still["initial_cost"])
     assert summarize(moved)["action_change_mean"] > 0.01 and moved["action_change"].shape == (3, 4)
+    assert summarize(moved)["changed_fraction"] == 1
 
 
 def test_mppi_is_measured_against_the_priors_plan(problems):
