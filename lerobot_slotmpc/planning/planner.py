@@ -160,6 +160,7 @@ class Planner:
                 step_size=config.gradient_step_size,
                 optimizer=config.gradient_optimizer,
                 clip=self.clip,
+                gate=config.gradient_gate,
             )
         return actions
 
