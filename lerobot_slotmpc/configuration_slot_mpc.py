@@ -177,9 +177,11 @@ class SlotMPCConfig(GoalImageConfig):
     # "adam", Adam started afresh at every plan; "normalized", a <- a - lr g / |g|, |g| over each plan (H, A).
     gradient_optimizer: str = "sgd"
     # Which problems gradient MPC refines: "none", every one (the paper's); "prior_progress", only those whose
-    # initial plan is predicted to end nearer the goal than the current slots are. The others execute the
-    # initial plan, where demonstrations move away from the goal image before they reach it (lever-pull's
-    # goal cost rises in the first quarter of every validation episode) and lowering the cost pulls back.
+    # initial plan is predicted to end nearer the goal than zero actions (holding still) would. The others
+    # execute the initial plan: where demonstrations move away from the goal image before they reach it
+    # (lever-pull's goal cost rises in the first quarter of every validation episode), lowering the cost
+    # pulls back. Comparing with the current slots instead gated every plan (predictions lie farther from
+    # the goal than encoded slots).
     gradient_gate: str = "none"
     mppi_horizon: int = 15
     mppi_iterations: int = 5

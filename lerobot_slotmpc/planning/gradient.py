@@ -89,7 +89,8 @@ def gradient_mpc(
 
     That rollout (`initial_plan`) is also the first forward pass; each further iteration rolls the updated
     plan out again. Gradients are taken with respect to the actions only. With `gate` "prior_progress", a
-    problem whose initial plan is not predicted to end nearer the goal than `slots` are keeps that plan.
+    problem whose initial plan is not predicted to end nearer the goal than zero actions (holding still over
+    the horizon: both predictions, so the model's own offset cancels) keeps that plan.
     Call in grad mode on tensors that are not inference tensors.
     """
 
@@ -111,5 +112,6 @@ def gradient_mpc(
     if gate == "none":
         return plan
     with torch.no_grad():
-        progresses = start.cost < cost(slots[:, None])[:, 0]
+        still = passes.last_slots(slots, torch.zeros_like(start.actions))
+        progresses = start.cost < cost(still[:, None])[:, 0]
     return torch.where(progresses[:, None, None], plan, start.actions)

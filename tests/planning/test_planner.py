@@ -64,18 +64,19 @@ def test_zero_gradient_iterations_return_the_initial_plan(make_policy, encode):
     torch.testing.assert_close(policy.planner.plan(slots, goal), initial.actions, rtol=0, atol=0)
 
 
-def test_the_prior_progress_gate_refines_only_plans_predicted_to_approach_the_goal(make_policy, encode):
+def test_the_prior_progress_gate_refines_only_plans_predicted_to_beat_holding_still(make_policy, encode):
     settings = {"planner": "gradient", "gradient_optimizer": "adam", "gradient_step_size": 0.2}
     gated, ungated = make_policy(**settings, gradient_gate="prior_progress"), make_policy(**settings)
     slots, _ = encode(gated, batch=2)
-    # Problem 0's goal lies just past where its initial plan ends; problem 1's goal is where it stands.
     initial = gated.planner.initial_plan(slots, slots)
-    ends = gated.dynamics.rollout(slots, initial.actions)[:, -1].detach()
-    goal = torch.cat([ends[:1] + 0.05 * torch.randn_like(ends[:1]), slots[1:]])
-    initial = gated.planner.initial_plan(slots, goal)
     with torch.no_grad():
-        now = goal_cost(gated.config.objective, gated.scene, goal)(slots[:, None])[:, 0]
-    assert initial.cost[0] < now[0] and initial.cost[1] >= now[1]
+        ends = gated.dynamics.rollout(slots, initial.actions)[:, -1]
+        still = gated.dynamics.rollout(slots, torch.zeros_like(initial.actions))[:, -1]
+    # Problem 0's goal lies just past where its initial plan ends; problem 1's just past where holding goes.
+    goal = torch.cat([ends[:1], still[1:]]) + 0.05 * torch.randn_like(ends)
+    initial = gated.planner.initial_plan(slots, goal)
+    assert initial.cost[0] < final_cost(gated, slots[:1], goal[:1], torch.zeros_like(initial.actions[:1]))
+    assert initial.cost[1] > final_cost(gated, slots[1:], goal[1:], torch.zeros_like(initial.actions[1:]))
     planned, free = gated.planner.plan(slots, goal), ungated.planner.plan(slots, goal)
     torch.testing.assert_close(planned[0], free[0])
     assert (free[0] - initial.actions[0]).abs().max() > 1e-3
