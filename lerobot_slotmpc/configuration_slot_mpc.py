@@ -22,7 +22,6 @@ PLAN_INITS = ("policy", "zeros")
 OBJECTIVES = ("slot_l2", "slot_cosine", "mask_l2", "mask_iou")
 PLANNING_DTYPES = ("float32", "bfloat16")
 GRADIENT_OPTIMIZERS = ("sgd", "adam", "normalized")
-GRADIENT_GATES = ("none", "prior_progress")
 COST_REDUCTIONS = ("sum", "mean")
 MPPI_WEIGHTINGS = ("paper", "rescaled")
 
@@ -176,13 +175,6 @@ class SlotMPCConfig(GoalImageConfig):
     # How each iteration steps the actions (then clipped to the bounds): "sgd", the paper's a <- a - lr g;
     # "adam", Adam started afresh at every plan; "normalized", a <- a - lr g / |g|, |g| over each plan (H, A).
     gradient_optimizer: str = "sgd"
-    # Which problems gradient MPC refines: "none", every one (the paper's); "prior_progress", only those whose
-    # initial plan is predicted to end nearer the goal than zero actions (holding still) would. The others
-    # execute the initial plan: where demonstrations move away from the goal image before they reach it
-    # (lever-pull's goal cost rises in the first quarter of every validation episode), lowering the cost
-    # pulls back. Comparing with the current slots instead gated every plan (predictions lie farther from
-    # the goal than encoded slots).
-    gradient_gate: str = "none"
     mppi_horizon: int = 15
     mppi_iterations: int = 5
     mppi_samples: int = 64
@@ -218,7 +210,6 @@ class SlotMPCConfig(GoalImageConfig):
                 ("objective", self.objective, OBJECTIVES),
                 ("cost_reduction", self.cost_reduction, COST_REDUCTIONS),
                 ("gradient_optimizer", self.gradient_optimizer, GRADIENT_OPTIMIZERS),
-                ("gradient_gate", self.gradient_gate, GRADIENT_GATES),
                 ("mppi_weighting", self.mppi_weighting, MPPI_WEIGHTINGS),
                 ("planning_dtype", self.planning_dtype, PLANNING_DTYPES),
                 ("savi_mask_loss_unmatched", self.savi_mask_loss_unmatched, UNMATCHED_OBJECTS),

@@ -82,16 +82,13 @@ def gradient_mpc(
     step_size: float,
     optimizer: str,
     clip: Callable[[Tensor], Tensor],
-    gate: str = "none",
 ) -> Tensor:
     """Optimise the plan of the initial action source rolled out from `slots` (B, N, D) toward `goal_slots`
     (B, N, D), whose distance `cost` measures: actions (B, H, A).
 
     That rollout (`initial_plan`) is also the first forward pass; each further iteration rolls the updated
-    plan out again. Gradients are taken with respect to the actions only. With `gate` "prior_progress", a
-    problem whose initial plan is not predicted to end nearer the goal than zero actions (holding still over
-    the horizon: both predictions, so the model's own offset cancels) keeps that plan.
-    Call in grad mode on tensors that are not inference tensors.
+    plan out again. Gradients are taken with respect to the actions only. Call in grad mode on tensors that
+    are not inference tensors.
     """
 
     def grad_of(actions: Tensor) -> Tensor:
@@ -100,7 +97,7 @@ def gradient_mpc(
         return grad
 
     start = initial_plan(passes, cost, slots, goal_slots, horizon, action_dim)
-    plan = descend(
+    return descend(
         start.actions,
         start.grad,
         grad_of,
@@ -109,9 +106,3 @@ def gradient_mpc(
         optimizer=optimizer,
         clip=clip,
     )
-    if gate == "none":
-        return plan
-    with torch.no_grad():
-        still = passes.last_slots(slots, torch.zeros_like(start.actions))
-        progresses = start.cost < cost(still[:, None])[:, 0]
-    return torch.where(progresses[:, None, None], plan, start.actions)

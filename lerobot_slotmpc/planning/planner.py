@@ -160,7 +160,6 @@ class Planner:
                 step_size=config.gradient_step_size,
                 optimizer=config.gradient_optimizer,
                 clip=self.clip,
-                gate=config.gradient_gate,
             )
         return actions
 

@@ -64,25 +64,6 @@ def test_zero_gradient_iterations_return_the_initial_plan(make_policy, encode):
     torch.testing.assert_close(policy.planner.plan(slots, goal), initial.actions, rtol=0, atol=0)
 
 
-def test_the_prior_progress_gate_refines_only_plans_predicted_to_beat_holding_still(make_policy, encode):
-    settings = {"planner": "gradient", "gradient_optimizer": "adam", "gradient_step_size": 0.2}
-    gated, ungated = make_policy(**settings, gradient_gate="prior_progress"), make_policy(**settings)
-    slots, _ = encode(gated, batch=2)
-    initial = gated.planner.initial_plan(slots, slots)
-    with torch.no_grad():
-        ends = gated.dynamics.rollout(slots, initial.actions)[:, -1]
-        still = gated.dynamics.rollout(slots, torch.zeros_like(initial.actions))[:, -1]
-    # Problem 0's goal lies just past where its initial plan ends; problem 1's just past where holding goes.
-    goal = torch.cat([ends[:1], still[1:]]) + 0.05 * torch.randn_like(ends)
-    initial = gated.planner.initial_plan(slots, goal)
-    assert initial.cost[0] < final_cost(gated, slots[:1], goal[:1], torch.zeros_like(initial.actions[:1]))
-    assert initial.cost[1] > final_cost(gated, slots[1:], goal[1:], torch.zeros_like(initial.actions[1:]))
-    planned, free = gated.planner.plan(slots, goal), ungated.planner.plan(slots, goal)
-    torch.testing.assert_close(planned[0], free[0])
-    assert (free[0] - initial.actions[0]).abs().max() > 1e-3
-    torch.testing.assert_close(planned[1], initial.actions[1], rtol=0, atol=0)
-
-
 def test_rollout_feedback_reuses_a_lent_cache_without_changing_the_rollout(make_policy, encode):
     policy = make_policy()
     slots, goal = encode(policy)

@@ -115,7 +115,6 @@ def test_action_scaling_ignores_dataset_statistics():
         ("transition_norm", "sandwich", "pre, post"),
         ("planning_dtype", "float16", "float32, bfloat16"),
         ("gradient_optimizer", "rmsprop", "sgd, adam, normalized"),
-        ("gradient_gate", "always", "none, prior_progress"),
         ("cost_reduction", "max", "sum, mean"),
         ("mppi_weighting", "raw", "paper, rescaled"),
     ],
