@@ -20,7 +20,9 @@ objects. ``*_table_as_background`` scores treat the table as background too.
 
 Both are measured twice: with every frame encoded afresh (``encode_frame(frame)``) and with slots tracked
 recursively through each whole episode (``encode_frame(frame, prev_slots)``), as ``select_action`` tracks
-them. As a reference (``*_fixed_masks``), the masks of the first measured frame, encoded afresh, are scored
+them with ``slot_tracking_window`` 0 (the paper's; a checkpoint with window 1, such as the Meta-World `cpu`
+profiles' priors, parses every frame afresh in ``select_action``, so its afresh scores are the ones planning
+sees). As a reference (``*_fixed_masks``), the masks of the first measured frame, encoded afresh, are scored
 against every frame: what slot masks that ignore the image score on these mostly static scenes. Scores
 near it mean the masks are a fixed layout, not objects found in each frame. For SAVi, Slot Attention's own
 assignment of the encoder's feature grid while tracking (``*_attention_tracked``, resized to the frame by

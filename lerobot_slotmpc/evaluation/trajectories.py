@@ -80,7 +80,8 @@ class EpisodeReader:
 
 class EncodedEpisodes:
     """The first `episodes` episodes of a dataset (default: all) with their slots from a scene model, both
-    tracked through each episode as `select_action` tracks them and encoded afresh frame by frame.
+    tracked recursively through each episode (as `select_action` tracks them with slot_tracking_window 0)
+    and encoded afresh frame by frame (as it parses them with a window of 1).
 
     Each episode is encoded once, under a fixed seed per episode, so sampled slot initialisations give the
     same slots on every run and every measurement of the same episodes sees the same slots.
