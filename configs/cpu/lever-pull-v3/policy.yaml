@@ -14,6 +14,12 @@ policy:
   policy_input_normalization: per_slot
   slot_tracking_window: 1
   policy_goal_conditioned: true
+  # Gradient MPC's step, chosen on lever-pull's validation split (docs/cpu_profile/lever-pull-v3/
+  # validation_session34): Adam 0.005 solves as many episodes as the prior alone (9/20) and ends above its
+  # highest reward in 15 of 20 (sign test p = 0.041); the paper's step (sgd 0.001) solves 8/20, larger
+  # steps 3-8/20. On the evaluation split 23/50 against the prior's 24/50, the reward above in 31, below in 19.
+  gradient_optimizer: adam
+  gradient_step_size: 0.005
 batch_size: 128
 num_workers: 2
 steps: 2000
