@@ -49,7 +49,8 @@ policy:
   # solved more of its 20 episodes than the prior alone (3/20): Adam on the whitened cost 3, 1, 0 at steps
   # 0.02, 0.05, 0.2; normalised steps, and Adam 0.05 on the Euclidean cost, 0. The button-press profile's
   # Adam 0.2 on the whitened cost solved 0/50 evaluation episodes against the prior's 6/50. At the paper's
-  # step the planner solves the prior's episodes (6/50, the same ones).
+  # step the planner solves the prior's episodes (6/50, the same ones). On the goal-conditioned prior the
+  # prior's stage (policy.yaml) sets Adam 0.005 instead, chosen again in session 34.
 batch_size: 8
 num_workers: 2
 steps: 2400
