@@ -17,7 +17,7 @@ A setting is the checkpoint's planner config with `--set` applied, then one `--c
   MPPI the prior's noise-free plan) and of the plan the planner returns;
 - reduction: the median over problems of 1 - planned / initial cost;
 - action change: the mean and max absolute change of the executed (first) action from the initial plan's,
-  and in what fraction of problems it changed at all (below one where `gradient_gate` keeps initial plans);
+  and in what fraction of problems it changed at all;
 - gradient norm: the mean norm of the cost's gradient with respect to the initial plan (H, A);
 - toward the recorded action (the episode's own action at that step; a demonstration on an expert split):
   the mean cosine between the executed action's change and the recorded minus the initial action (0 where
@@ -137,7 +137,6 @@ def measure(
                 "initial_cost": initial.cost,
                 "planned_cost": cost,
                 "action_change": (planned[:, 0] - initial.actions[:, 0]).abs(),
-                "changed": (planned[:, 0] != initial.actions[:, 0]).any(-1).float(),
                 "gradient_norm": initial.grad.flatten(1).norm(dim=1),
                 "seconds": torch.tensor([seconds]),
             }
@@ -177,7 +176,7 @@ def summarize(measures: dict[str, Tensor]) -> dict[str, float]:
         "median_reduction": median(reduction),
         "action_change_mean": measures["action_change"].mean().item(),
         "action_change_max": measures["action_change"].max().item(),
-        "changed_fraction": measures["changed"].mean().item(),
+        "changed_fraction": (measures["action_change"] > 0).any(-1).float().mean().item(),
         "gradient_norm_mean": measures["gradient_norm"].mean().item(),
         "ms_per_plan": median(measures["seconds"]) * 1000,
     } | {f"{key}_mean": nan_to_none(measures[key].nanmean().item()) for key in RECORDED if key in measures}
