@@ -18,11 +18,12 @@ Background: the headline scores count only the ``background`` object (pixels of 
 scenery: floor, walls, sky) as background, so the table is a foreground object like the robot and the task
 objects. ``*_table_as_background`` scores treat the table as background too.
 
-Both are measured twice: with every frame encoded afresh (``encode_frame(frame)``) and with slots tracked
-recursively through each whole episode (``encode_frame(frame, prev_slots)``), as ``select_action`` tracks
-them with ``slot_tracking_window`` 0 (the paper's; a checkpoint with window 1, such as the Meta-World `cpu`
-profiles' priors, parses every frame afresh in ``select_action``, so its afresh scores are the ones planning
-sees). As a reference (``*_fixed_masks``), the masks of the first measured frame, encoded afresh, are scored
+Both are measured three times: with every frame encoded afresh (``encode_frame(frame)``), with slots
+tracked recursively through each whole episode (``encode_frame(frame, prev_slots)``, ``*_tracked``), as
+``select_action`` tracks them with ``slot_tracking_window`` 0 (the paper's), and as this checkpoint's own
+``select_action`` tracks them (``*_planned``: its ``slot_tracking_window`` and ``slot_burn_in``, named under
+``planning_tracking``; the slots its planner sees, e.g. each frame parsed afresh with a window of 1, as the
+Meta-World `cpu` profiles' priors do). As a reference (``*_fixed_masks``), the masks of the first measured frame, encoded afresh, are scored
 against every frame: what slot masks that ignore the image score on these mostly static scenes. Scores
 near it mean the masks are a fixed layout, not objects found in each frame. For SAVi, Slot Attention's own
 assignment of the encoder's feature grid while tracking (``*_attention_tracked``, resized to the frame by
@@ -50,6 +51,7 @@ from .trajectories import EncodedEpisodes, EpisodeReader, add_episode_arguments,
 MASK_KINDS = (
     ("", "afresh", "encoded afresh"),
     ("_tracked", "tracked", "tracked through episodes"),
+    ("_planned", "planned", "tracked as this checkpoint plans"),
     ("_fixed_masks", "fixed", "first frame's masks for every frame (reference)"),
     ("_attention_tracked", "attention", "Slot Attention's assignment, tracked"),
 )
@@ -157,7 +159,13 @@ def decomposition_metrics(episodes: EncodedEpisodes) -> dict:
             if not iou.isnan()
         }
     frames = sum(len(part) for part in tables[""])
-    return {**result, "frames": frames, "episodes": episodes.count, "background": [BACKGROUND]}
+    result |= {"frames": frames, "episodes": episodes.count, "background": [BACKGROUND]}
+    if episodes.planning is not None:
+        result["planning_tracking"] = {
+            "slot_tracking_window": episodes.planning.slot_tracking_window,
+            "slot_burn_in": episodes.planning.slot_burn_in,
+        }
+    return result
 
 
 def mask_names(reader: EpisodeReader) -> list[str]:
@@ -185,7 +193,9 @@ def format_result(result: dict) -> str:
     lines.append(
         f"{result['frames']} frames, {result['episodes']} episode(s); background: {result['background']}"
     )
-    for suffix in ("", "_tracked", "_attention_tracked"):
+    if "planning_tracking" in result:
+        lines.append(f"tracked as this checkpoint plans: {result['planning_tracking']}")
+    for suffix in ("", "_tracked", "_planned", "_attention_tracked"):
         if f"per_object_iou{suffix}" not in result:
             continue
         ious = ", ".join(f"{name} {iou:.3f}" for name, iou in result[f"per_object_iou{suffix}"].items())

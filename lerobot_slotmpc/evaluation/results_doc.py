@@ -244,6 +244,7 @@ def decomposition_row(entry: dict, scores: dict) -> str:
         entry["lever"],
         entry["training"],
         *(score(scores[key]) for key in ("fg_ari", "mbo", "fg_ari_tracked", "mbo_tracked")),
+        pair_or_none(scores, "fg_ari_planned", "mbo_planned"),
         pair_or_none(scores, "fg_ari_fixed_masks", "mbo_fixed_masks"),
         pair_or_none(scores, "fg_ari_attention_tracked", "mbo_attention_tracked"),
         f"{drift['slot_norm_tracked'][0]:.1f} / {drift['slot_norm_tracked'][-1]:.1f}",
@@ -257,7 +258,7 @@ def decomposition_section(entries: list[dict], measured: dict[str, dict]) -> lis
     """The decomposition table, `measured` holding each entry's scores by label."""
     header = (
         "| checkpoint | lever | training | FG-ARI | mBO | FG-ARI tracked | mBO tracked | "
-        "FG-ARI / mBO, first frame's masks | FG-ARI / mBO, Slot Attention tracked | "
+        "FG-ARI / mBO, tracked as it plans | FG-ARI / mBO, first frame's masks | FG-ARI / mBO, Slot Attention tracked | "
         "slot norm tracked, first / last step | "
         "error tracked / afresh, last step | frames |"
     )
@@ -267,8 +268,10 @@ def decomposition_section(entries: list[dict], measured: dict[str, dict]) -> lis
         "\n".join(table + [decomposition_row(entry, measured[entry["label"]]) for entry in entries]),
         "FG-ARI and mBO of the hard slot masks against the simulator's object masks "
         "(`python -m lerobot_slotmpc.evaluation.decomposition`; background is the static scenery, the table "
-        "counts as an object), for every frame encoded afresh and for slots tracked through whole episodes "
-        "as `select_action` tracks them; as a reference, the first frame's masks scored against every frame "
+        "counts as an object), for every frame encoded afresh, for slots tracked recursively through whole "
+        "episodes (`select_action` with slot_tracking_window 0, the paper's), and tracked as the "
+        "checkpoint's own `select_action` tracks them (its window and burn-in: the slots its planner sees); "
+        "as a reference, the first frame's masks scored against every frame "
         "(what masks that ignore the image score), and Slot Attention's own assignment of the feature grid "
         "while tracking (before decoding). Drift (`python -m lerobot_slotmpc.evaluation.tracking`): "
         "the mean slot norm at the first and last step of the episodes, and the reconstruction error (mean "

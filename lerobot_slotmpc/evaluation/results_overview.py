@@ -164,6 +164,7 @@ def scene_table(pages: list[Page]) -> str:
             linked(label, page),
             pair(scores, "fg_ari", "mbo"),
             pair(scores, "fg_ari_tracked", "mbo_tracked"),
+            pair(scores, "fg_ari_planned", "mbo_planned") if "fg_ari_planned" in scores else "n/a",
             *prediction_span(page.prediction.get(label)),
         ]
         for page in pages
@@ -173,6 +174,7 @@ def scene_table(pages: list[Page]) -> str:
         "checkpoint",
         "FG-ARI / mBO afresh",
         "FG-ARI / mBO tracked",
+        "FG-ARI / mBO as planned",
         "PSNR (dB), step 1 -> last",
         "SSIM, step 1 -> last",
         "predicted steps",
@@ -210,7 +212,9 @@ def write_overview(manifest_path: Path, out: Path, command: str) -> Path:
             "## Scene model of each Slot-MPC checkpoint",
             scene_table(pages),
             "FG-ARI and mBO of the hard slot masks against the simulator's object masks, for frames encoded "
-            "afresh and for slots tracked through whole evaluation episodes as `select_action` tracks them; "
+            "afresh, for slots tracked recursively through whole evaluation episodes (the paper's "
+            "`select_action`) and tracked as the checkpoint's own `select_action` tracks them (n/a: measured "
+            "before that column existed); "
             "PSNR and SSIM of the frames decoded from the dynamics model's rollout against the recorded ones, "
             "at the first and last predicted step (each page's figures section).",
         ]

@@ -12,7 +12,8 @@ from torch import Tensor
 
 from dataset_builders import load_episode_metadata
 
-from ..modeling_slot_mpc import SlotMPCPolicy
+from ..configuration_slot_mpc import SlotMPCConfig
+from ..modeling_slot_mpc import SlotMPCPolicy, track_episode
 from ..models.blocks import SceneModel
 
 HELD_OUT_SPLITS = ("eval", "val")  # never trained on; results are reported on eval
@@ -81,14 +82,22 @@ class EpisodeReader:
 class EncodedEpisodes:
     """The first `episodes` episodes of a dataset (default: all) with their slots from a scene model, both
     tracked recursively through each episode (as `select_action` tracks them with slot_tracking_window 0)
-    and encoded afresh frame by frame (as it parses them with a window of 1).
+    and encoded afresh frame by frame (as it parses them with a window of 1); given a checkpoint's config
+    (`planning`), also as that checkpoint's `select_action` tracks them (its window and burn-in).
 
     Each episode is encoded once, under a fixed seed per episode, so sampled slot initialisations give the
     same slots on every run and every measurement of the same episodes sees the same slots.
     """
 
-    def __init__(self, scene: SceneModel, reader: EpisodeReader, episodes: int | None = None):
+    def __init__(
+        self,
+        scene: SceneModel,
+        reader: EpisodeReader,
+        episodes: int | None = None,
+        planning: SlotMPCConfig | None = None,
+    ):
         self.scene, self.reader, self.count = scene, reader, reader.first_episodes(episodes)
+        self.planning = planning
         self.device = next(scene.parameters()).device
         self._slots: dict[int, dict[str, Tensor]] = {}
         self._attention: dict[int, Tensor] = {}
@@ -99,7 +108,7 @@ class EncodedEpisodes:
         checkpoint's image size."""
         reader = EpisodeReader(root, policy.config.image_key)
         reader.require_image_size(policy.config.image_size)
-        return cls(policy.scene, reader, episodes)
+        return cls(policy.scene, reader, episodes, policy.config)
 
     @classmethod
     def from_arguments(cls, args: argparse.Namespace, purpose: str) -> "EncodedEpisodes":
@@ -112,7 +121,7 @@ class EncodedEpisodes:
 
     @torch.no_grad()
     def slots(self, episode: int) -> dict[str, Tensor]:
-        """Slots (T, N, D) of one episode: {"tracked": ..., "afresh": ...}."""
+        """Slots (T, N, D) of one episode: {"tracked": ..., "afresh": ...}, and "planned" given `planning`."""
         if episode not in self._slots:
             frames = self.frames(episode)
             with torch.random.fork_rng():
@@ -126,6 +135,10 @@ class EncodedEpisodes:
                     "tracked": tracked[0],
                     "afresh": torch.cat([self.scene.encode_frame(chunk) for chunk in frames.split(_BATCH)]),
                 }
+                if self.planning is not None:
+                    self._slots[episode]["planned"] = track_episode(self.scene, frames[None], self.planning)[
+                        0
+                    ]
         return self._slots[episode]
 
     def attention(self, episode: int) -> Tensor | None:

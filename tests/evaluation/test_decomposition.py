@@ -86,6 +86,16 @@ def test_slot_attention_that_assigns_every_object_its_own_slot_scores_one(metawo
     assert result["fg_ari_tracked"] < 0.9  # the decoded masks of the untrained model are not perfect
 
 
+@pytest.mark.parametrize(("window", "same_as"), [(0, "_tracked"), (1, "")])
+def test_planned_slots_are_tracked_as_the_checkpoint_tracks_them(metaworld_eval, window, same_as):
+    policy = trained_policy(slot_tracking_window=window, slot_burn_in=0)
+    result = decomposition_metrics(EncodedEpisodes.of_policy(policy, metaworld_eval, 1))
+    assert result["planning_tracking"] == {"slot_tracking_window": window, "slot_burn_in": 0}
+    assert result["fg_ari_tracked"] != pytest.approx(result["fg_ari"])  # the two references differ
+    assert result["fg_ari_planned"] == pytest.approx(result[f"fg_ari{same_as}"])
+    assert result["mbo_planned"] == pytest.approx(result[f"mbo{same_as}"])
+
+
 def test_a_dataset_without_masks_names_the_builder_flag(tmp_path):
     root = write_synthetic_dataset(tmp_path / "data", episodes=1, length=3)
     with pytest.raises(ValueError, match=r"has no object masks .*rebuild it with .*--masks"):

@@ -149,12 +149,13 @@ def test_decomposition_entries_give_a_table_of_scores_and_drift(tiny_checkpoint,
     fg_ari, mbo, fg_ari_tracked, mbo_tracked = map(float, cells[3:7])
     assert -1 <= fg_ari <= 1 and -1 <= fg_ari_tracked <= 1  # ARI falls below 0 for worse than chance
     assert 0 <= mbo <= 1 and 0 <= mbo_tracked <= 1
-    attention_fg_ari, attention_mbo = map(float, cells[8].split(" / "))  # the tiny model is a SAVi
+    attention_fg_ari, attention_mbo = map(float, cells[9].split(" / "))  # the tiny model is a SAVi
     assert -1 <= attention_fg_ari <= 1 and 0 <= attention_mbo <= 1
     assert int(cells[-1]) == EpisodeReader(metaworld_eval).length(0)
     # the same scores, as data
     scores = json.loads((tmp_path / "docs" / "decomposition.json").read_text())["tiny savi"]
     assert [f"{scores[key]:.3f}" for key in ("fg_ari", "mbo", "fg_ari_tracked", "mbo_tracked")] == cells[3:7]
+    assert cells[7] == f"{scores['fg_ari_planned']:.3f} / {scores['mbo_planned']:.3f}"
     assert scores["frames"] == int(cells[-1]) and len(scores["drift"]["slot_norm_tracked"]) > 1
 
 
