@@ -35,6 +35,13 @@ policy:
   # the hand is read from its slots at a third of the error of those without it (docs/cpu_mask_supervised).
   savi_mask_loss_weight: 1.0
   savi_mask_loss_unmatched: best_slot
+  # One target per slot, [background, table, robot arm, gripper, button box, button] -> scene, table, arm
+  # with gripper, box with button, so the matching cannot choose which objects get a slot. Without it the
+  # profile did not reproduce (session 35, docs/cpu_profile/button-press-v3_session35, same data and seed,
+  # first 10 evaluation episodes, tracked FG-ARI / mBO at step 2400): 0.196 / 0.265, one slot holding the
+  # background, table and arm and three around the box (session 22's run: 0.616 / 0.403); with it
+  # 0.735 / 0.434.
+  savi_mask_groups: [0, 1, 2, 2, 3, 3]
   savi_lr: 0.0004
   savi_warmup_steps: 150
   mppi_horizon: 8  # the dynamics is trained on 8-step rollouts here
