@@ -23,12 +23,12 @@ tracked recursively through each whole episode (``encode_frame(frame, prev_slots
 ``select_action`` tracks them with ``slot_tracking_window`` 0 (the paper's), and as this checkpoint's own
 ``select_action`` tracks them (``*_planned``: its ``slot_tracking_window`` and ``slot_burn_in``, named under
 ``planning_tracking``; the slots its planner sees, e.g. each frame parsed afresh with a window of 1, as the
-Meta-World `cpu` profiles' priors do). As a reference (``*_fixed_masks``), the masks of the first measured frame, encoded afresh, are scored
-against every frame: what slot masks that ignore the image score on these mostly static scenes. Scores
-near it mean the masks are a fixed layout, not objects found in each frame. For SAVi, Slot Attention's own
-assignment of the encoder's feature grid while tracking (``*_attention_tracked``, resized to the frame by
-the nearest location) is scored too: which slot the corrector gave each location, before decoding. The
-last printed line is the result as one JSON object.
+Meta-World `cpu` profiles' priors do). As a reference (``*_fixed_masks``), the masks of the first measured
+frame, encoded afresh, are scored against every frame: what slot masks that ignore the image score on these
+mostly static scenes. Scores near it mean the masks are a fixed layout, not objects found in each frame. For
+SAVi, Slot Attention's own assignment of the encoder's feature grid while tracking (``*_attention_tracked``,
+resized to the frame by the nearest location) is scored too: which slot the corrector gave each location,
+before decoding. The last printed line is the result as one JSON object.
 """
 
 import argparse

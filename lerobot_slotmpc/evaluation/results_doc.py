@@ -258,7 +258,8 @@ def decomposition_section(entries: list[dict], measured: dict[str, dict]) -> lis
     """The decomposition table, `measured` holding each entry's scores by label."""
     header = (
         "| checkpoint | lever | training | FG-ARI | mBO | FG-ARI tracked | mBO tracked | "
-        "FG-ARI / mBO, tracked as it plans | FG-ARI / mBO, first frame's masks | FG-ARI / mBO, Slot Attention tracked | "
+        "FG-ARI / mBO, tracked as it plans | FG-ARI / mBO, first frame's masks | "
+        "FG-ARI / mBO, Slot Attention tracked | "
         "slot norm tracked, first / last step | "
         "error tracked / afresh, last step | frames |"
     )

@@ -136,9 +136,8 @@ class EncodedEpisodes:
                     "afresh": torch.cat([self.scene.encode_frame(chunk) for chunk in frames.split(_BATCH)]),
                 }
                 if self.planning is not None:
-                    self._slots[episode]["planned"] = track_episode(self.scene, frames[None], self.planning)[
-                        0
-                    ]
+                    planned = track_episode(self.scene, frames[None], self.planning)
+                    self._slots[episode]["planned"] = planned[0]
         return self._slots[episode]
 
     def attention(self, episode: int) -> Tensor | None:
