@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .report import PAIRED_CAPTION
-from .results_doc import DECOMPOSITION_SCORES, file_stem
+from .results_doc import DECOMPOSITION_SCORES, file_stem, pair_or_none
 
 SUCCESS_HEADING = "Success rates"
 PAIRED_HEADING = "Paired comparisons"
@@ -143,10 +143,6 @@ def gathered_table(pages: list[Page], columns: tuple[str, ...], rows_of) -> str:
     return table(columns, body)
 
 
-def pair(scores: dict, first: str, second: str) -> str:
-    return f"{scores[first]:.3f} / {scores[second]:.3f}"
-
-
 def prediction_span(predicted: dict[str, dict[str, str]] | None) -> list[str]:
     """PSNR and SSIM at the first and the last predicted step, and how many steps were predicted."""
     if not predicted:
@@ -162,9 +158,9 @@ def scene_table(pages: list[Page]) -> str:
     body = [
         [
             linked(label, page),
-            pair(scores, "fg_ari", "mbo"),
-            pair(scores, "fg_ari_tracked", "mbo_tracked"),
-            pair(scores, "fg_ari_planned", "mbo_planned") if "fg_ari_planned" in scores else "n/a",
+            pair_or_none(scores, "fg_ari", "mbo"),
+            pair_or_none(scores, "fg_ari_tracked", "mbo_tracked"),
+            pair_or_none(scores, "fg_ari_planned", "mbo_planned"),
             *prediction_span(page.prediction.get(label)),
         ]
         for page in pages
