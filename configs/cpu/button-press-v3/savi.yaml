@@ -51,7 +51,8 @@ policy:
   # up to it, where the scene changes 0.0025-0.0067 over 8 steps.
   slot_burn_in: 8
   goal_tracking_steps: 8
-  # Gradient MPC: the paper's planner (plain steps of 0.001 on the Euclidean cost). Chosen on
+  # Gradient MPC: the paper's planner (plain steps of 0.001 on the Euclidean cost); the policy stage
+  # (policy.yaml) sets Adam 0.005 since session 36. The paper's step was chosen on
   # button-press-v3's validation split for the prior trained with slot_burn_in 0 (docs/cpu_profile, session
   # 22): 10/20 episodes, as Adam 0.05 on the whitened cost (10/20, mean highest reward 1.09 against 1.34);
   # the prior alone 9/20, Adam 0.02 9/20, Adam 0.2 on the whitened cost (session 14's choice for the
