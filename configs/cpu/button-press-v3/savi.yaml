@@ -40,7 +40,9 @@ policy:
   # profile did not reproduce (session 35, docs/cpu_profile/button-press-v3_session35, same data and seed,
   # first 10 evaluation episodes, tracked FG-ARI / mBO at step 2400): 0.196 / 0.265, one slot holding the
   # background, table and arm and three around the box (session 22's run: 0.616 / 0.403); with it
-  # 0.735 / 0.434.
+  # 0.735 / 0.434, and 0.783 / 0.469 with another seed. Downstream (session 36,
+  # docs/cpu_profile/button-press-v3_session36, 50 evaluation episodes) its prior solves 44/50, the
+  # prior on the rerun without it 42/50 (highest reward higher in 43 of 50).
   savi_mask_groups: [0, 1, 2, 2, 3, 3]
   savi_lr: 0.0004
   savi_warmup_steps: 150
