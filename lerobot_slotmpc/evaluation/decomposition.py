@@ -28,7 +28,10 @@ frame, encoded afresh, are scored against every frame: what slot masks that igno
 mostly static scenes. Scores near it mean the masks are a fixed layout, not objects found in each frame. For
 SAVi, Slot Attention's own assignment of the encoder's feature grid while tracking (``*_attention_tracked``,
 resized to the frame by the nearest location) is scored too: which slot the corrector gave each location,
-before decoding. The last printed line is the result as one JSON object.
+before decoding. For a checkpoint whose mask loss grouped the objects into targets (``savi_mask_groups``),
+the targets themselves are scored as if they were slot masks (``*_targets``): the most its slots can score
+by learning their targets exactly, e.g. an object that shares a target with a larger one keeps a small
+best IoU however well the slots are trained. The last printed line is the result as one JSON object.
 """
 
 import argparse
@@ -44,6 +47,7 @@ from torch import Tensor
 from dataset_builders.metadata import MASKS_KEY, load_mask_names
 
 from ..envs.simulators import BACKGROUND, TABLE
+from ..models.mask_supervision import group_object_ids
 from .command_exit import run_then_exit
 from .trajectories import EncodedEpisodes, EpisodeReader, add_episode_arguments, decoded
 
@@ -54,6 +58,7 @@ MASK_KINDS = (
     ("_planned", "planned", "tracked as this checkpoint plans"),
     ("_fixed_masks", "fixed", "first frame's masks for every frame (reference)"),
     ("_attention_tracked", "attention", "Slot Attention's assignment, tracked"),
+    ("_targets", "targets", "the mask loss's grouped targets as masks (ceiling)"),
 )
 
 
@@ -118,6 +123,11 @@ def mbo(true_ids: Tensor, pred_masks: Tensor, background_ids: Iterable[int]) -> 
     return ious[:, _foreground(num_ids, background_ids)].nanmean(1)
 
 
+def target_masks(true_ids: Tensor, groups: list[int]) -> Tensor:
+    """Hard masks (B, targets, H, W) of the mask loss's targets: object ids (B, H, W) grouped by `groups`."""
+    return F.one_hot(group_object_ids(true_ids, groups), max(groups) + 1).movedim(-1, 1)
+
+
 def _mean(values: Tensor) -> float | None:
     """Mean over frames, skipping frames where a score is undefined (None if it is undefined everywhere)."""
     mean = values.nanmean()
@@ -128,6 +138,7 @@ def decomposition_metrics(episodes: EncodedEpisodes) -> dict:
     """FG-ARI, mBO and per-object IoU of encoded episodes of a dataset with object masks, tracked and
     afresh; definitions in the module docstring."""
     names = mask_names(episodes.reader)
+    groups = None if episodes.planning is None else episodes.planning.savi_mask_groups
     tables: dict[str, list[Tensor]] = {}
     first_masks = None
     for episode in range(episodes.count):
@@ -139,6 +150,8 @@ def decomposition_metrics(episodes: EncodedEpisodes) -> dict:
         attention = episodes.attention(episode)
         if attention is not None:
             masks["attention"] = F.interpolate(attention[:, :, 0], size=true_ids.shape[-2:], mode="nearest")
+        if groups is not None:
+            masks["targets"] = target_masks(true_ids, groups)
         for suffix, kind, _ in MASK_KINDS:
             if kind in masks:
                 tables.setdefault(suffix, []).append(contingency(true_ids, masks[kind], len(names)))
@@ -195,7 +208,7 @@ def format_result(result: dict) -> str:
     )
     if "planning_tracking" in result:
         lines.append(f"tracked as this checkpoint plans: {result['planning_tracking']}")
-    for suffix in ("", "_tracked", "_planned", "_attention_tracked"):
+    for suffix in ("", "_tracked", "_planned", "_attention_tracked", "_targets"):
         if f"per_object_iou{suffix}" not in result:
             continue
         ious = ", ".join(f"{name} {iou:.3f}" for name, iou in result[f"per_object_iou{suffix}"].items())

@@ -247,6 +247,7 @@ def decomposition_row(entry: dict, scores: dict) -> str:
         pair_or_none(scores, "fg_ari_planned", "mbo_planned"),
         pair_or_none(scores, "fg_ari_fixed_masks", "mbo_fixed_masks"),
         pair_or_none(scores, "fg_ari_attention_tracked", "mbo_attention_tracked"),
+        pair_or_none(scores, "fg_ari_targets", "mbo_targets"),
         f"{drift['slot_norm_tracked'][0]:.1f} / {drift['slot_norm_tracked'][-1]:.1f}",
         f"{drift['error_tracked'][-1]:.4f} / {drift['error_afresh'][-1]:.4f}",
         str(scores["frames"]),
@@ -259,7 +260,7 @@ def decomposition_section(entries: list[dict], measured: dict[str, dict]) -> lis
     header = (
         "| checkpoint | lever | training | FG-ARI | mBO | FG-ARI tracked | mBO tracked | "
         "FG-ARI / mBO, tracked as it plans | FG-ARI / mBO, first frame's masks | "
-        "FG-ARI / mBO, Slot Attention tracked | "
+        "FG-ARI / mBO, Slot Attention tracked | FG-ARI / mBO, grouped targets (ceiling) | "
         "slot norm tracked, first / last step | "
         "error tracked / afresh, last step | frames |"
     )
@@ -274,7 +275,8 @@ def decomposition_section(entries: list[dict], measured: dict[str, dict]) -> lis
         "checkpoint's own `select_action` tracks them (its window and burn-in: the slots its planner sees); "
         "as a reference, the first frame's masks scored against every frame "
         "(what masks that ignore the image score), and Slot Attention's own assignment of the feature grid "
-        "while tracking (before decoding). Drift (`python -m lerobot_slotmpc.evaluation.tracking`): "
+        "while tracking (before decoding); for a SAVi trained with `savi_mask_groups`, those grouped "
+        "targets scored as masks: the most its slots reach by learning their targets exactly. Drift (`python -m lerobot_slotmpc.evaluation.tracking`): "
         "the mean slot norm at the first and last step of the episodes, and the reconstruction error (mean "
         "squared, pixels in [0, 1]) at the last step, tracked against encoded afresh.",
     ]

@@ -96,6 +96,26 @@ def test_planned_slots_are_tracked_as_the_checkpoint_tracks_them(metaworld_eval,
     assert result["mbo_planned"] == pytest.approx(result[f"mbo{same_as}"])
 
 
+def test_grouped_targets_score_what_learning_them_exactly_would(metaworld_eval):
+    # button-press's objects: background, table, robot arm, gripper, button box, button
+    each_alone = decomposition_metrics(
+        EncodedEpisodes.of_policy(
+            trained_policy(num_slots=6, savi_mask_groups=[0, 1, 2, 3, 4, 5]), metaworld_eval, 1
+        )
+    )
+    assert each_alone["fg_ari_targets"] == pytest.approx(1.0)
+    assert each_alone["mbo_targets"] == pytest.approx(1.0)
+    paired = decomposition_metrics(
+        EncodedEpisodes.of_policy(trained_policy(savi_mask_groups=[0, 1, 2, 2, 3, 3]), metaworld_eval, 1)
+    )
+    ious = paired["per_object_iou_targets"]
+    assert ious["background"] == ious["table"] == 1.0
+    assert ious["gripper"] < 0.5 < ious["robot arm"] < 1 and ious["button"] < 0.5 < ious["button box"] < 1
+    assert paired["mbo_targets"] < 1
+    ungrouped = decomposition_metrics(EncodedEpisodes.of_policy(trained_policy(), metaworld_eval, 1))
+    assert not any(key.endswith("_targets") for key in ungrouped)
+
+
 def test_a_dataset_without_masks_names_the_builder_flag(tmp_path):
     root = write_synthetic_dataset(tmp_path / "data", episodes=1, length=3)
     with pytest.raises(ValueError, match=r"has no object masks .*rebuild it with .*--masks"):

@@ -151,6 +151,7 @@ def test_decomposition_entries_give_a_table_of_scores_and_drift(tiny_checkpoint,
     assert 0 <= mbo <= 1 and 0 <= mbo_tracked <= 1
     attention_fg_ari, attention_mbo = map(float, cells[9].split(" / "))  # the tiny model is a SAVi
     assert -1 <= attention_fg_ari <= 1 and 0 <= attention_mbo <= 1
+    assert cells[10] == "n/a"  # trained without grouped mask targets
     assert int(cells[-1]) == EpisodeReader(metaworld_eval).length(0)
     # the same scores, as data
     scores = json.loads((tmp_path / "docs" / "decomposition.json").read_text())["tiny savi"]
