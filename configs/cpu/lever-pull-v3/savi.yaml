@@ -33,6 +33,9 @@ policy:
   # evaluation episodes (docs/decomposition): FG-ARI / mBO 0.72 / 0.41 at step 2400, against 0.00 / 0.11 for
   # the unsupervised SAVi at step 400. Objects the matching leaves over join their best slot (best_slot):
   # the hand is read from its slots at a third of the error of those without it (docs/cpu_mask_supervised).
+  # No target groups, unlike button-press: with button-press's savi_mask_groups=[0,1,2,2,3,3] the slots score
+  # higher (tracked 0.777 / 0.423 against 0.366 / 0.272) but the prior solves 10/50 against 24/50
+  # (docs/cpu_profile/lever-pull-v3/session37, session 37).
   savi_mask_loss_weight: 1.0
   savi_mask_loss_unmatched: best_slot
   savi_lr: 0.0004
