@@ -276,7 +276,8 @@ def decomposition_section(entries: list[dict], measured: dict[str, dict]) -> lis
         "as a reference, the first frame's masks scored against every frame "
         "(what masks that ignore the image score), and Slot Attention's own assignment of the feature grid "
         "while tracking (before decoding); for a SAVi trained with `savi_mask_groups`, those grouped "
-        "targets scored as masks: the most its slots reach by learning their targets exactly. Drift (`python -m lerobot_slotmpc.evaluation.tracking`): "
+        "targets scored as masks: the most its slots reach by learning their targets exactly. "
+        "Drift (`python -m lerobot_slotmpc.evaluation.tracking`): "
         "the mean slot norm at the first and last step of the episodes, and the reconstruction error (mean "
         "squared, pixels in [0, 1]) at the last step, tracked against encoded afresh.",
     ]
