@@ -208,7 +208,7 @@ def format_result(result: dict) -> str:
     )
     if "planning_tracking" in result:
         lines.append(f"tracked as this checkpoint plans: {result['planning_tracking']}")
-    for suffix in ("", "_tracked", "_planned", "_attention_tracked", "_targets"):
+    for suffix in (suffix for suffix, kind, _ in MASK_KINDS if kind != "fixed"):
         if f"per_object_iou{suffix}" not in result:
             continue
         ious = ", ".join(f"{name} {iou:.3f}" for name, iou in result[f"per_object_iou{suffix}"].items())
