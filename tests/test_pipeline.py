@@ -85,7 +85,7 @@ def test_settings_off_the_defaults_are_listed_for_the_page():
     # the planner step its validation split chose, set by the policy stage
     assert {
         "gradient_optimizer=adam (from the policy stage)",
-        "gradient_step_size=0.005 (from the policy stage)",
+        "gradient_step_size=0.002 (from the policy stage)",
     } <= set(cpu)
     paper = settings_off_paper(parse_job(["--profile", "paper", "--task", "button-press-v3"])[0])
     assert not any(setting.startswith(("slot_dim=", "slot_burn_in=")) for setting in paper)

@@ -21,13 +21,13 @@ policy:
   # ... and it reads the goal image's slots too, learning toward each demonstration's last frame: 50/50
   # validation episodes against 29/50 without them (p = 1e-6); the band of button positions is gone.
   policy_goal_conditioned: true
-  # Gradient MPC's step, chosen on the validation split for the prior on the one-target-per-slot SAVi
-  # (docs/cpu_profile/button-press-v3_validation_session36, session 36): Adam 0.005 19/20, Adam 0.01 19/20,
-  # the paper's step (sgd 0.001) 17/20, the prior alone 16/20. On the evaluation split
-  # (docs/cpu_profile/button-press-v3_session36) 46/50 against the prior's 44/50, the highest reward above
-  # the prior's in 34 episodes and below in 16 (sign test p = 0.015).
+  # Gradient MPC's step, chosen on the validation split for the prior on the 4800-step SAVi
+  # (docs/cpu_profile/button-press-v3_validation_session38): Adam 0.002 19/20 (highest reward above the
+  # prior's in 13, below in 7), Adam 0.005 18/20 (4 / 16), the paper's step (sgd 0.001) 18/20, the prior alone
+  # 19/20. On the evaluation split 48/50 against the prior's 50/50 (p = 0.5). Session 36 chose Adam 0.005 on
+  # the 2400-step SAVi (docs/cpu_profile/button-press-v3_validation_session36: 19/20 against the prior's 16/20).
   gradient_optimizer: adam
-  gradient_step_size: 0.005
+  gradient_step_size: 0.002
 batch_size: 128
 num_workers: 2
 steps: 2000

@@ -54,7 +54,7 @@ policy:
   slot_burn_in: 8
   goal_tracking_steps: 8
   # Gradient MPC: the paper's planner (plain steps of 0.001 on the Euclidean cost); the policy stage
-  # (policy.yaml) sets Adam 0.005 since session 36. The paper's step was chosen on
+  # (policy.yaml) sets Adam (0.005 since session 36, 0.002 since session 38). The paper's step was chosen on
   # button-press-v3's validation split for the prior trained with slot_burn_in 0 (docs/cpu_profile, session
   # 22): 10/20 episodes, as Adam 0.05 on the whitened cost (10/20, mean highest reward 1.09 against 1.34);
   # the prior alone 9/20, Adam 0.02 9/20, Adam 0.2 on the whitened cost (session 14's choice for the
@@ -62,8 +62,11 @@ policy:
   mppi_weighting: rescaled  # as in the MPPI rows of docs/cpu_first_run, run before "paper" became the default
 batch_size: 8
 num_workers: 2
-steps: 2400
-save_freq: 800
+# Twice the steps of sessions 22-37 (docs/cpu_profile/button-press-v3_savi_steps, session 38, same data and
+# seed, all 50 evaluation episodes): tracked FG-ARI / mBO 0.804 / 0.481 against 0.744 / 0.440 after 2400,
+# and the prior 50/50 against 44/50 downstream.
+steps: 4800
+save_freq: 1600
 log_freq: 50
 output_dir: outputs/cpu/button-press-v3/savi
 job_name: cpu_button-press-v3_savi
