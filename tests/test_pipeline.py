@@ -82,11 +82,8 @@ def test_settings_off_the_defaults_are_listed_for_the_page():
         "predictor_zero_init_head=True (from the dynamics stage)",
     } <= set(cpu)
     assert {"savi_mask_loss_weight=1.0", "mppi_horizon=8"} <= set(cpu)
-    # the planner step its validation split chose, set by the policy stage
-    assert {
-        "gradient_optimizer=adam (from the policy stage)",
-        "gradient_step_size=0.002 (from the policy stage)",
-    } <= set(cpu)
+    # button-press's validation split chose the paper's planner step, so no planner setting is listed
+    assert not any(setting.startswith("gradient_") for setting in cpu)
     paper = settings_off_paper(parse_job(["--profile", "paper", "--task", "button-press-v3"])[0])
     assert not any(setting.startswith(("slot_dim=", "slot_burn_in=")) for setting in paper)
 

@@ -21,13 +21,11 @@ policy:
   # ... and it reads the goal image's slots too, learning toward each demonstration's last frame: 50/50
   # validation episodes against 29/50 without them (p = 1e-6); the band of button positions is gone.
   policy_goal_conditioned: true
-  # Gradient MPC's step, chosen on the validation split for the prior on the 4800-step SAVi
-  # (docs/cpu_profile/button-press-v3_validation_session38): Adam 0.002 19/20 (highest reward above the
-  # prior's in 13, below in 7), Adam 0.005 18/20 (4 / 16), the paper's step (sgd 0.001) 18/20, the prior alone
-  # 19/20. On the evaluation split 48/50 against the prior's 50/50 (p = 0.5). Session 36 chose Adam 0.005 on
-  # the 2400-step SAVi (docs/cpu_profile/button-press-v3_validation_session36: 19/20 against the prior's 16/20).
-  gradient_optimizer: adam
-  gradient_step_size: 0.002
+  # Gradient MPC keeps the paper's step (savi.yaml), chosen on the validation split for the prior on the
+  # 7200-step SAVi (docs/cpu_profile/button-press-v3_validation_session39): every step tried solves 20/20, and
+  # the paper's alone raises the highest reward above the prior's (17 / 3, p = 0.0026; Adam 0.002 9 / 11,
+  # Adam 0.005 12 / 8). On the evaluation split 50/50 as the prior (35 / 15, p = 0.0066). Sessions 36-38 chose
+  # Adam (0.005 on the 2400-step SAVi, 0.002 on the 4800-step one: button-press-v3_validation_session36, 38).
 batch_size: 128
 num_workers: 2
 steps: 2000

@@ -53,8 +53,8 @@ policy:
   # up to it, where the scene changes 0.0025-0.0067 over 8 steps.
   slot_burn_in: 8
   goal_tracking_steps: 8
-  # Gradient MPC: the paper's planner (plain steps of 0.001 on the Euclidean cost); the policy stage
-  # (policy.yaml) sets Adam (0.005 since session 36, 0.002 since session 38). The paper's step was chosen on
+  # Gradient MPC: the paper's planner (plain steps of 0.001 on the Euclidean cost), chosen again for the prior on
+  # the 7200-step SAVi (policy.yaml; sessions 36-38 set Adam there). The paper's step was first chosen on
   # button-press-v3's validation split for the prior trained with slot_burn_in 0 (docs/cpu_profile, session
   # 22): 10/20 episodes, as Adam 0.05 on the whitened cost (10/20, mean highest reward 1.09 against 1.34);
   # the prior alone 9/20, Adam 0.02 9/20, Adam 0.2 on the whitened cost (session 14's choice for the
@@ -62,11 +62,12 @@ policy:
   mppi_weighting: rescaled  # as in the MPPI rows of docs/cpu_first_run, run before "paper" became the default
 batch_size: 8
 num_workers: 2
-# Twice the steps of sessions 22-37 (docs/cpu_profile/button-press-v3_savi_steps, session 38, same data and
-# seed, all 50 evaluation episodes): tracked FG-ARI / mBO 0.804 / 0.481 against 0.744 / 0.440 after 2400,
-# and the prior 50/50 against 44/50 downstream.
-steps: 4800
-save_freq: 1600
+# Three times the steps of sessions 22-37 (same data and seed, all 50 evaluation episodes; about 41 min alone
+# on a 2-core AMD EPYC without AVX-512): tracked FG-ARI / mBO 0.848 / 0.515 after 7200 steps, 0.804 / 0.481
+# after 4800 (the profile's in session 38) and 0.744 / 0.440 after 2400; the prior 50/50 on 7200 and 4800
+# steps, 44/50 on 2400 (docs/cpu_profile/button-press-v3_savi7200 and button-press-v3_savi_steps).
+steps: 7200
+save_freq: 2400
 log_freq: 50
 output_dir: outputs/cpu/button-press-v3/savi
 job_name: cpu_button-press-v3_savi
