@@ -53,8 +53,8 @@ policy:
   # up to it, where the scene changes 0.0025-0.0067 over 8 steps.
   slot_burn_in: 8
   goal_tracking_steps: 8
-  # Gradient MPC: the paper's planner (plain steps of 0.001 on the Euclidean cost), chosen again for the prior on
-  # the 7200-step SAVi (policy.yaml; sessions 36-38 set Adam there). The paper's step was first chosen on
+  # Gradient MPC: the paper's planner (plain steps of 0.001 on the Euclidean cost), chosen again for the prior
+  # on the 7200-step SAVi (policy.yaml; sessions 36-38 set Adam there). The paper's step was first chosen on
   # button-press-v3's validation split for the prior trained with slot_burn_in 0 (docs/cpu_profile, session
   # 22): 10/20 episodes, as Adam 0.05 on the whitened cost (10/20, mean highest reward 1.09 against 1.34);
   # the prior alone 9/20, Adam 0.02 9/20, Adam 0.2 on the whitened cost (session 14's choice for the
