@@ -25,7 +25,9 @@ A setting is the checkpoint's planner config with `--set` applied, then one `--c
   the initial and of the planned executed action to the recorded one;
 - recorded plan preferred: the fraction of problems where the recorded actions over the planner's horizon
   have a lower predicted goal cost than the initial plan (problems too near their episode's end not
-  counted): whether the model and objective rank a demonstration above the prior at all;
+  counted): whether the model and objective rank a demonstration above the prior at all; and the recorded
+  plan's reduction, the median of 1 - its predicted cost / the initial plan's: how much cheaper than the
+  prior the model finds a demonstration, the scale of a gain that is not the model's own error;
 - recorded progress: the fraction of problems where the episode's own slots the planner's horizon later
   (tracked from the recorded frames, no model involved) have a lower goal cost than the problem's slots:
   whether the objective itself counts the recorded episode's next steps as progress toward its goal (near
@@ -113,7 +115,8 @@ def measure(
     costs (B,), the executed action's absolute change (B, A), the initial plan's gradient norm (B,), the
     seconds the plan took (B,), and with the `recorded` actions from each problem's step on (B, L, A; NaN
     past the episode's end) `toward_recorded`'s (B,) values and whether the recorded plan is preferred
-    (1 or 0; NaN where fewer than the planner's horizon of actions are recorded). With the episodes'
+    (1 or 0) with its `recorded_plan_reduction` (NaN both where fewer than the planner's horizon of actions
+    are recorded). With the episodes'
     tracked `recorded_slots` from each problem's step on (B, L + 1, N, D; NaN past the end), also
     `recorded_progress` (B,) over the planner's horizon."""
     rows = []
@@ -143,10 +146,12 @@ def measure(
         )
         if actions is not None:
             rows[-1] |= toward_recorded(initial.actions[:, 0], planned[:, 0], actions[:, 0])
-            plan, preferred = actions[:, : planner.horizon], initial.cost.new_full((1,), torch.nan)
+            plan, recorded_cost = actions[:, : planner.horizon], initial.cost.new_full((1,), torch.nan)
             if plan.shape[1] == planner.horizon and plan.isfinite().all():
-                preferred = (predicted_cost(planner, one, goal, plan) < initial.cost).float()
-            rows[-1]["recorded_plan_preferred"] = preferred
+                recorded_cost = predicted_cost(planner, one, goal, plan)
+            preferred = (recorded_cost < initial.cost).float()
+            rows[-1]["recorded_plan_preferred"] = preferred.where(recorded_cost.isfinite(), recorded_cost)
+            rows[-1]["recorded_plan_reduction"] = 1 - recorded_cost / initial.cost
         if ahead is not None:
             rows[-1]["recorded_progress"] = recorded_progress(planner, one, goal, ahead)
     return {key: torch.cat([row[key] for row in rows]) for key in rows[0]}
@@ -170,7 +175,7 @@ def summarize(measures: dict[str, Tensor]) -> dict[str, float]:
     """The reported numbers (module docstring) of `measure`'s per-problem values."""
     reduction = 1 - measures["planned_cost"] / measures["initial_cost"]
     median = lambda values: values.quantile(0.5).item()  # noqa: E731 (the mean of the middle two if even)
-    return {
+    summary = {
         "initial_cost": median(measures["initial_cost"]),
         "planned_cost": median(measures["planned_cost"]),
         "median_reduction": median(reduction),
@@ -179,7 +184,15 @@ def summarize(measures: dict[str, Tensor]) -> dict[str, float]:
         "changed_fraction": (measures["action_change"] > 0).any(-1).float().mean().item(),
         "gradient_norm_mean": measures["gradient_norm"].mean().item(),
         "ms_per_plan": median(measures["seconds"]) * 1000,
-    } | {f"{key}_mean": nan_to_none(measures[key].nanmean().item()) for key in RECORDED if key in measures}
+    }
+    summary |= {
+        f"{key}_mean": nan_to_none(measures[key].nanmean().item()) for key in RECORDED if key in measures
+    }
+    if "recorded_plan_reduction" in measures:
+        summary["recorded_plan_reduction"] = nan_to_none(
+            measures["recorded_plan_reduction"].nanquantile(0.5).item()
+        )
+    return summary
 
 
 def problem_steps(length: int, count: int) -> list[int]:
@@ -269,13 +282,18 @@ def format_setting(result: dict) -> str:
         f"{result['gradient_norm_mean']:.4g}, {result['ms_per_plan']:.1f} ms per plan; toward the recorded "
         f"action: cosine {result['recorded_cosine_mean']:.3f}, distance "
         f"{result['recorded_distance_initial_mean']:.4f} -> {result['recorded_distance_planned_mean']:.4f}, "
-        f"recorded plan preferred in {format_fraction(result['recorded_plan_preferred_mean'])} of problems, "
+        f"recorded plan preferred in {format_fraction(result['recorded_plan_preferred_mean'])} of problems "
+        f"(median reduction {format_percent(result['recorded_plan_reduction'])}), "
         f"recorded progress in {format_fraction(result['recorded_progress_mean'])}"
     )
 
 
 def format_fraction(value: float | None) -> str:
     return "none" if value is None else f"{100 * value:.0f}%"
+
+
+def format_percent(value: float | None) -> str:
+    return "none" if value is None else f"{100 * value:.1f}%"
 
 
 def main(argv: list[str] | None = None) -> None:

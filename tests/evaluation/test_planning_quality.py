@@ -79,6 +79,9 @@ def test_cli_compares_settings_on_held_out_frames(tmp_path, tiny_checkpoint, cap
     assert still["recorded_distance_initial_mean"] == still["recorded_distance_planned_mean"] > 0
     # 6-frame episodes, problems at steps 0 and 2, a horizon of 3: every recorded plan is long enough.
     assert still["recorded_plan_preferred_mean"] in (0, 0.25, 0.5, 0.75, 1)
+    # Measured against the prior's plan, which does not depend on the optimiser.
+    assert adam["recorded_plan_reduction"] == still["recorded_plan_reduction"] != 0
+    assert f"(median reduction {100 * still['recorded_plan_reduction']:.1f}%)" in lines[0]
     # The recorded slots 3 steps on exist for every problem; progress does not depend on the optimiser.
     assert still["recorded_progress_mean"] in (0, 0.25, 0.5, 0.75, 1)
     assert adam["recorded_progress_mean"] == still["recorded_progress_mean"]
@@ -96,8 +99,14 @@ def test_a_recorded_plan_is_preferred_where_the_model_predicts_it_nearer_the_goa
     measures = measure(still, slots, goals, recorded)
     torch.testing.assert_close(measures["recorded_plan_preferred"][:2], torch.ones(2))
     assert measures["recorded_plan_preferred"][2].isnan()
-    assert summarize(measures)["recorded_plan_preferred_mean"] == 1
-    assert summarize(measure(still, slots, goals, recorded[:, :1]))["recorded_plan_preferred_mean"] is None
+    assert (measures["recorded_plan_reduction"][:2] > 0.1).all() and measures["recorded_plan_reduction"][
+        2
+    ].isnan()
+    summary = summarize(measures)
+    assert summary["recorded_plan_preferred_mean"] == 1
+    assert summary["recorded_plan_reduction"] == pytest.approx(measures["recorded_plan_reduction"][:2].mean())
+    short = summarize(measure(still, slots, goals, recorded[:, :1]))
+    assert short["recorded_plan_preferred_mean"] is None and short["recorded_plan_reduction"] is None
 
 
 def test_recorded_progress_counts_where_the_episodes_own_later_slots_are_nearer_the_goal(problems):
