@@ -2,6 +2,7 @@
 
     python -m lerobot_slotmpc.evaluation.planning_quality --policy-path CKPT --dataset-root ROOT [--episodes N]
         [--steps-per-episode K] [--set FIELD=VALUE ...] [--compare FIELD=VALUE[,FIELD=VALUE ...] ...]
+        [--json PATH]
 
 The problems are held-out frames of recorded episodes (a validation or evaluation split): each episode's first
 frame and K-1 more steps spread evenly before its last frame, with the last frame as the goal, as in the
@@ -34,7 +35,8 @@ A setting is the checkpoint's planner config with `--set` applied, then one `--c
   one half, no planner minimising it can follow the demonstration over that horizon);
 - ms per plan: the median time of one plan (not counting the measurements).
 
-One line per setting, then the result as one JSON object on the last line.
+One line per setting, then the result as one JSON object on the last line (with `--json`, also written to
+PATH, which `results_doc` reads into a page's planning-quality table).
 """
 
 import argparse
@@ -320,6 +322,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--threads", type=int, help="torch.set_num_threads (default: torch's)")
+    parser.add_argument("--json", type=Path, help="also write the result to this JSON file")
     args = parser.parse_args(argv)
     try:
         common = parse_settings(args.set)
@@ -336,6 +339,8 @@ def main(argv: list[str] | None = None) -> None:
     for setting in result["settings"]:
         print(format_setting(setting))
     print(json.dumps(result))
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2) + "\n")
 
 
 if __name__ == "__main__":

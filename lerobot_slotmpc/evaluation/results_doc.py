@@ -28,9 +28,13 @@ The manifest is a JSON object; relative paths in it are resolved against the man
 - ``paired`` (optional): pairs of row labels, e.g. ``[["slot-mpc (gradient)", "policy prior alone"]]``,
   compared episode by episode (both runs on the same evaluation episodes): successes with the exact McNemar
   test, highest rewards with the sign test.
+- ``planning`` (optional): a list of objects, one per `evaluation.planning_quality` run, giving a table of
+  its planner settings:
+    - ``label``: the run's name (checkpoint and split); ``result``: the JSON its ``--json`` wrote;
+    - ``commands``: the exact commands that produced it; ``hardware``: free text, as for rows.
 - ``notes`` (optional): markdown paragraphs shown under the success table, e.g. what limited the runs.
 
-At least one row, figure or decomposition entry is required. Rows of robosuite tasks also get a table of
+At least one row, figure, decomposition or planning entry is required. Rows of robosuite tasks also get a table of
 how far their episodes got (`evaluation.stages`). Writes OUT/results.md, OUT/success.png (the table as a bar
 plot, when there are rows), OUT/decomposition.json (each decomposition entry's scores by label, when there
 are entries) and each figure's PNGs. The markdown holds no timestamps and only the paths written
@@ -62,6 +66,7 @@ ROW_KEYS = ("label", "eval_dir", "train_commands", "hardware", "training_time")
 FIGURE_KEYS = ("label", "checkpoint", "dataset_root")
 FIGURE_DEFAULTS = {"episode": 0, "frames": 6, "horizon": 6}
 DECOMPOSITION_KEYS = ("label", "lever", "checkpoint", "dataset_root", "training")
+PLANNING_KEYS = ("label", "result", "commands", "hardware")
 SUCCESS_PLOT = "success.png"
 DECOMPOSITION_SCORES = "decomposition.json"
 
@@ -83,10 +88,11 @@ def load_manifest(path: Path) -> dict:
     runs = manifest.get("rows", [])
     figures = [FIGURE_DEFAULTS | entry for entry in manifest.get("figures", [])]
     decomposition = manifest.get("decomposition", [])
-    if not runs and not figures and not decomposition:
+    planning = manifest.get("planning", [])
+    if not runs and not figures and not decomposition and not planning:
         raise ValueError(
-            f"{path}: list at least one lerobot-eval run in 'rows', one entry in 'figures' or one in "
-            "'decomposition'"
+            f"{path}: list at least one lerobot-eval run in 'rows', or one entry in 'figures', "
+            "'decomposition' or 'planning'"
         )
     for row in runs:
         require_keys(row, ROW_KEYS, f"{path}: row")
@@ -94,6 +100,8 @@ def load_manifest(path: Path) -> dict:
         require_keys(entry, FIGURE_KEYS, f"{path}: figure")
     for entry in decomposition:
         require_keys(entry, DECOMPOSITION_KEYS, f"{path}: decomposition entry")
+    for entry in planning:
+        require_keys(entry, PLANNING_KEYS, f"{path}: planning entry")
     stems = [file_stem(entry["label"]) for entry in figures]
     if len(set(stems)) != len(stems):
         raise ValueError(f"{path}: figure labels must give distinct file names, got {stems}")
@@ -112,6 +120,7 @@ def load_manifest(path: Path) -> dict:
         "paired": paired,
         "figures": figures,
         "decomposition": decomposition,
+        "planning": planning,
         "notes": manifest.get("notes", []),
     }
 
@@ -283,6 +292,61 @@ def decomposition_section(entries: list[dict], measured: dict[str, dict]) -> lis
     ]
 
 
+def percent(value: float | None) -> str:
+    return "n/a" if value is None else f"{100 * value:.1f}%"
+
+
+def planning_row(label: str, result: dict) -> str:
+    """One table row of a planning_quality setting; n/a for what an older run did not record."""
+    setting = " ".join(f"{key}={value}" for key, value in result["setting"].items()) or "its own"
+    get = result.get
+    cells = [
+        label,
+        f"{setting} ({result['planner']})",
+        f"{result['initial_cost']:.4g} -> {result['planned_cost']:.4g}",
+        percent(result["median_reduction"]),
+        f"{result['action_change_mean']:.4f} / {result['action_change_max']:.4f}",
+        score(get("recorded_cosine_mean")),
+        f"{score(get('recorded_distance_initial_mean'))} -> {score(get('recorded_distance_planned_mean'))}",
+        percent(get("recorded_plan_preferred_mean")),
+        percent(get("recorded_plan_reduction")),
+        percent(get("recorded_progress_mean")),
+        f"{result['ms_per_plan']:.0f}",
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
+def planning_section(entries: list[dict], base: Path) -> list[str]:
+    """The planning-quality table of every entry's settings, then how each entry was produced."""
+    header = (
+        "| run | setting (planner) | predicted goal cost, prior -> planned | median reduction | "
+        "executed action change, mean / max | cosine toward the demonstration | "
+        "distance to the demonstration's action, prior -> planned | demonstration preferred | "
+        "demonstration's median reduction | recorded progress | ms per plan |"
+    )
+    table = [header, "| --- " * (header.count("|") - 1) + "|"]
+    for entry in entries:
+        result = json.loads((base / entry["result"]).read_text())
+        table += [planning_row(entry["label"], setting) for setting in result["settings"]]
+    produced = [
+        f"- {entry['label']}: `{entry['result']}`, {entry['hardware']}\n\n{shell_block(entry['commands'])}"
+        for entry in entries
+    ]
+    return [
+        "## Planning quality",
+        "\n".join(table),
+        "`python -m lerobot_slotmpc.evaluation.planning_quality` on held-out frames of recorded episodes, "
+        "each planned toward its episode's last frame (medians over the problems but for the means named): "
+        "the predicted goal cost of the prior's plan and of the planned one, the executed action's change, "
+        "the cosine between that change and the demonstration's action minus the prior's, both actions' "
+        "distances to the demonstration's; how often, and by how much (median relative reduction), the "
+        "model predicts the demonstration's own plan over the horizon cheaper than the prior's; and how often "
+        "the episode's own slots a horizon later are nearer the goal (no model: does the objective count the "
+        "demonstration as progress). Milliseconds are one plan's, for one problem.",
+        *produced,
+    ]
+
+
 def write_document(manifest_path: Path, out: Path, command: str) -> Path:
     """Write OUT/results.md and its PNGs from the manifest; returns the markdown's path."""
     manifest = load_manifest(manifest_path)
@@ -329,6 +393,7 @@ def write_document(manifest_path: Path, out: Path, command: str) -> Path:
             PAIRED_CAPTION,
         ]
     sections += ["## Notes", *manifest["notes"]] if manifest["notes"] else []
+    sections += planning_section(manifest["planning"], base) if manifest["planning"] else []
     if manifest["rows"]:
         sections += ["## How each run was produced", *(run_section(run) for run in manifest["rows"])]
     if manifest["decomposition"]:

@@ -9,6 +9,7 @@ import torch
 from PIL import Image
 
 from lerobot_slotmpc.evaluation.figures import PALETTE, slot_decomposition, success_bar_plot
+from lerobot_slotmpc.evaluation.planning_quality import main as planning_quality_main
 from lerobot_slotmpc.evaluation.report import rows
 from lerobot_slotmpc.evaluation.results_doc import load_manifest, main
 from lerobot_slotmpc.evaluation.trajectories import EpisodeReader
@@ -87,7 +88,9 @@ def test_incomplete_manifests_are_refused(tmp_path):
     with pytest.raises(ValueError, match="row 'x' lacks train_commands, hardware, training_time"):
         load_manifest(path)
     path.write_text(json.dumps({"rows": [], "figures": []}))
-    with pytest.raises(ValueError, match="at least one lerobot-eval run in 'rows', one entry in 'figures'"):
+    with pytest.raises(
+        ValueError, match="at least one lerobot-eval run in 'rows', or one entry in 'figures'"
+    ):
         load_manifest(path)
     row = {"label": "x", "eval_dir": "x", "train_commands": [], "hardware": "cpu", "training_time": "1 min"}
     path.write_text(json.dumps({"rows": [row], "paired": [["x", "y"]]}))
@@ -99,6 +102,9 @@ def test_incomplete_manifests_are_refused(tmp_path):
     entry = {"label": "savi", "lever": "none", "checkpoint": "a", "dataset_root": "d", "training": "1 min"}
     path.write_text(json.dumps({"decomposition": [entry, entry | {"checkpoint": "b"}]}))
     with pytest.raises(ValueError, match=r"decomposition labels must be distinct .* got \['savi', 'savi'\]"):
+        load_manifest(path)
+    path.write_text(json.dumps({"planning": [{"label": "sweep", "result": "pq.json"}]}))
+    with pytest.raises(ValueError, match="planning entry 'sweep' lacks commands, hardware"):
         load_manifest(path)
 
 
@@ -133,6 +139,46 @@ def test_robosuite_runs_get_their_staged_progress(tmp_path):
     text = (tmp_path / "docs" / "results.md").read_text()
     assert "| method | task | successes/n | grasped | lifted | mean highest reward |" in text
     assert "| prior | stack | 1/4 | 3 | 2 | 0.500 | 0.0 cm |" in text
+
+
+def test_planning_entries_give_a_table_of_each_setting(tiny_checkpoint, tmp_path):
+    root = write_synthetic_dataset(tmp_path / "data", episodes=2, length=6)
+    arguments = ["--policy-path", str(tiny_checkpoint(4)), "--dataset-root", str(root)]
+    settings = [
+        "--set",
+        "planner=gradient",
+        "--compare",
+        "gradient_iterations=0",
+        "--compare",
+        "gradient_optimizer=adam",
+    ]
+    planning_quality_main(arguments + settings + ["--json", str(tmp_path / "pq.json")])
+    older = json.loads((tmp_path / "pq.json").read_text())
+    del older["settings"][1]["recorded_plan_reduction"]  # a run from before that number existed
+    (tmp_path / "older.json").write_text(json.dumps(older))
+    entry = {"commands": ["python -m lerobot_slotmpc.evaluation.planning_quality ..."], "hardware": "2-core"}
+    planning = [
+        entry | {"label": "tiny", "result": "pq.json"},
+        entry | {"label": "old", "result": "older.json"},
+    ]
+    (tmp_path / "manifest.json").write_text(json.dumps({"planning": planning}))
+    main([str(tmp_path / "manifest.json"), "--out", str(tmp_path / "docs")])
+    text = (tmp_path / "docs" / "results.md").read_text()
+    lines = [line for line in text.splitlines() if line.startswith(("| tiny |", "| old |"))]
+    assert len(lines) == 4 and lines[0].startswith(
+        "| tiny | planner=gradient gradient_iterations=0 (gradient) | "
+    )
+    still = older["settings"][0]
+    assert f"| {100 * still['recorded_plan_reduction']:.1f}% |" in lines[0]
+    assert "| 0.0% | 0.0000 / 0.0000 | 0.000 |" in lines[0]  # zero iterations leave the plan as it was
+    assert (
+        lines[3].startswith("| old | planner=gradient gradient_optimizer=adam (gradient) | ")
+        and lines[3].count("n/a") == 1
+    )
+    assert (
+        "- old: `older.json`, 2-core\n\n```bash\npython -m lerobot_slotmpc.evaluation.planning_quality"
+        in text
+    )
 
 
 def test_decomposition_entries_give_a_table_of_scores_and_drift(tiny_checkpoint, metaworld_eval, tmp_path):
