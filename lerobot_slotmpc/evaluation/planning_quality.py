@@ -118,9 +118,8 @@ def measure(
     seconds the plan took (B,), and with the `recorded` actions from each problem's step on (B, L, A; NaN
     past the episode's end) `toward_recorded`'s (B,) values and whether the recorded plan is preferred
     (1 or 0) with its `recorded_plan_reduction` (NaN both where fewer than the planner's horizon of actions
-    are recorded). With the episodes'
-    tracked `recorded_slots` from each problem's step on (B, L + 1, N, D; NaN past the end), also
-    `recorded_progress` (B,) over the planner's horizon."""
+    are recorded). With the episodes' tracked `recorded_slots` from each problem's step on (B, L + 1, N, D;
+    NaN past the end), also `recorded_progress` (B,) over the planner's horizon."""
     rows = []
     recorded = [None] * len(slots) if recorded is None else recorded.split(1)
     later = [None] * len(slots)
