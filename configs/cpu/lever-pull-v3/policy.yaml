@@ -17,7 +17,8 @@ policy:
   # Gradient MPC's step, chosen on lever-pull's validation split (docs/cpu_profile/lever-pull-v3/
   # validation_session34): Adam 0.005 solves as many episodes as the prior alone (9/20) and ends above its
   # highest reward in 15 of 20 (sign test p = 0.041); the paper's step (sgd 0.001) solves 8/20, larger
-  # steps 3-8/20. On the evaluation split 23/50 against the prior's 24/50, the reward above in 31, below in 19.
+  # steps 3-8/20. On the evaluation split 23/50 against the prior's 24/50, the reward above in 31, below in
+  # 19; with the prior trained with seeds 1000-5000, 70 against 62 (docs/cpu_profile/lever-pull-v3/seeds).
   gradient_optimizer: adam
   gradient_step_size: 0.005
 batch_size: 128

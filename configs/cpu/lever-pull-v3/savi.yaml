@@ -56,6 +56,9 @@ policy:
   # prior's stage (policy.yaml) sets Adam 0.005 instead, chosen again in session 34.
 batch_size: 8
 num_workers: 2
+# 2400 steps, not 4800 (session 39, docs/cpu_profile/lever-pull-v3/savi_steps): the longer-trained SAVi scores
+# higher (tracked 0.756 / 0.374) but its priors solve fewer episodes, 7.7 of 50 on average over three training
+# seeds against 12.7 here (docs/cpu_profile/lever-pull-v3/seeds, session 40; one seed spans 2-24).
 steps: 2400
 save_freq: 800
 log_freq: 50
