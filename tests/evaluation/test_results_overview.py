@@ -48,14 +48,20 @@ def test_overview_gathers_each_pages_rows_and_pairs_with_links(tmp_path):
 
 def test_committed_overview_is_what_its_pages_give(tmp_path):
     """docs/results.md is regenerated, not edited: drawn again from (a copy of) the pages docs/overview.json
-    names, it is the same file, and its scene rows hold each page's decomposition.json scores."""
+    names, it is the same file, and its scene rows hold the decomposition.json scores of each page with a
+    decomposition table."""
     docs = shutil.copytree(DOCS, tmp_path / "docs")
     write_overview(docs / "overview.json", docs / "results.md", COMMAND)
     assert (docs / "results.md").read_text() == (DOCS / "results.md").read_text(), (
         f"docs/results.md is not what results_overview makes of docs/overview.json: run `{COMMAND}`"
     )
     scene = markdown_tables((DOCS / "results.md").read_text())["Scene model of each Slot-MPC checkpoint"]
-    for page in json.loads((DOCS / "overview.json").read_text())["pages"]:
+    pages = json.loads((DOCS / "overview.json").read_text())["pages"]
+    measured = [
+        page for page in pages if "\n## Slot decomposition\n" in (DOCS / page / "results.md").read_text()
+    ]
+    assert measured, "no page of the overview has a decomposition table"
+    for page in measured:
         for label, scores in json.loads((DOCS / page / "decomposition.json").read_text()).items():
             row = next(row for row in scene if row["checkpoint"] == f"[{label}]({page}/results.md)")
             assert (
