@@ -278,23 +278,20 @@ def format_setting(result: dict) -> str:
     return (
         f"{label} [{result['planner']}]: cost {result['initial_cost']:.4g} -> {result['planned_cost']:.4g} "
         f"(median reduction {100 * result['median_reduction']:.1f}%), first action changed in "
-        f"{format_fraction(result['changed_fraction'])} of problems, change mean "
+        f"{format_percent(result['changed_fraction'])} of problems, change mean "
         f"{result['action_change_mean']:.4f} max {result['action_change_max']:.4f}, gradient norm "
         f"{result['gradient_norm_mean']:.4g}, {result['ms_per_plan']:.1f} ms per plan; toward the recorded "
         f"action: cosine {result['recorded_cosine_mean']:.3f}, distance "
         f"{result['recorded_distance_initial_mean']:.4f} -> {result['recorded_distance_planned_mean']:.4f}, "
-        f"recorded plan preferred in {format_fraction(result['recorded_plan_preferred_mean'])} of problems "
-        f"(median reduction {format_percent(result['recorded_plan_reduction'])}), "
-        f"recorded progress in {format_fraction(result['recorded_progress_mean'])}"
+        f"recorded plan preferred in {format_percent(result['recorded_plan_preferred_mean'])} of problems "
+        f"(median reduction {format_percent(result['recorded_plan_reduction'], 1)}), "
+        f"recorded progress in {format_percent(result['recorded_progress_mean'])}"
     )
 
 
-def format_fraction(value: float | None) -> str:
-    return "none" if value is None else f"{100 * value:.0f}%"
-
-
-def format_percent(value: float | None) -> str:
-    return "none" if value is None else f"{100 * value:.1f}%"
+def format_percent(value: float | None, decimals: int = 0) -> str:
+    """A fraction as a percentage, or "none" where no problem counted."""
+    return "none" if value is None else f"{100 * value:.{decimals}f}%"
 
 
 def main(argv: list[str] | None = None) -> None:
