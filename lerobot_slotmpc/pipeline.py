@@ -5,7 +5,8 @@ evaluates with `lerobot-eval` using gradient MPC and the policy prior alone, pri
 Wilson intervals and the planning time per step, and writes a results page (the layout of docs/cpu_profile/results.md).
 `--rows all` adds the paper's comparison rows on the same data and evaluation episodes: w/o policy, MPPI,
 the non-object-centric auto-encoder ablation and GC-BC; `--row-episodes mppi=20` evaluates a slow row on the
-first 20 evaluation episodes only. `--set FIELD=VALUE ...` changes slot_mpc config fields in every Slot-MPC
+first 20 evaluation episodes only. `--select-seeds 1000 2000 3000` trains the last stage of each model (the
+policy prior, GC-BC) once per seed and keeps the one that solves the most episodes of a validation split. `--set FIELD=VALUE ...` changes slot_mpc config fields in every Slot-MPC
 training stage (e.g. `--set num_slots=6`: a lever tried end to end; give it its own `--output`), and the
 page's settings note lists them.
 
@@ -33,12 +34,13 @@ from itertools import pairwise
 from pathlib import Path
 
 import yaml
+from lerobot.configs.train import TrainPipelineConfig
 
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .envs import TASKS
 from .evaluation import decomposition as decomposition_metric, report
 from .evaluation.planning_quality import parse_settings
-from .evaluation.results_doc import DECOMPOSITION_SCORES
+from .evaluation.results_doc import DECOMPOSITION_SCORES, shell_block
 from .hardware import describe as describe_hardware
 
 REPO = Path(__file__).resolve().parents[1]
@@ -46,6 +48,9 @@ BIN = Path(sys.executable).parent
 # SAVi loss weights that train on simulator object masks.
 MASK_LOSS_WEIGHTS = ("savi_mask_loss_weight", "savi_attention_mask_loss_weight")
 TRAINING_DATA = {"savi": "random", "dynamics": "random", "policy": "expert", "gcbc": "expert"}
+# How a model's candidates (one per `--select-seeds` seed) are evaluated on the validation split: the policy
+# prior alone (its planner would cost far more evaluation time and plans from the prior's proposal anyway).
+VALIDATION_ROW = {"slot_mpc": "none", "autoencoder": "none", "gcbc": "gcbc"}
 # Training steps between the checkpoints of a stage, so that a job stopped mid-training (a session's end)
 # resumes from the last one instead of from step 0.
 CHECKPOINT_EVERY = 400
@@ -85,6 +90,7 @@ class Sizes:
     dynamics_steps: int | None
     policy_steps: int | None
     gcbc_steps: int | None
+    val_episodes: int  # validation episodes that choose among `--select-seeds` (built only then)
 
 
 # A 2-core CPU (the expert solves button-press in about 70 steps; robosuite episodes run to the task's
@@ -92,12 +98,12 @@ class Sizes:
 # expert and 50 evaluation episodes; robosuite: 1800 expert demonstrations).
 PROFILES = {
     "cpu": {
-        "metaworld": Sizes(60, 20, 10, 150, 400, 250, 300, 1000),
-        "robosuite": Sizes(60, 20, 10, None, 400, 250, 300, 1000),
+        "metaworld": Sizes(60, 20, 10, 150, 400, 250, 300, 1000, 20),
+        "robosuite": Sizes(60, 20, 10, None, 400, 250, 300, 1000, 20),
     },
     "paper": {
-        "metaworld": Sizes(9000, 200, 50, None, None, None, None, None),
-        "robosuite": Sizes(9000, 1800, 50, None, None, None, None, None),
+        "metaworld": Sizes(9000, 200, 50, None, None, None, None, None, 20),
+        "robosuite": Sizes(9000, 1800, 50, None, None, None, None, None, 20),
     },
 }
 
@@ -112,6 +118,7 @@ class Job:
     eval_batch_size: int  # environments per lerobot-eval batch, planned for in one call
     row_episodes: dict[str, int]  # rows evaluated on the first N evaluation episodes rather than all
     settings: tuple[str, ...] = ()  # `FIELD=VALUE` slot_mpc config fields set in every Slot-MPC stage
+    seeds: tuple[int, ...] = ()  # training seeds of each model's last stage, one kept on validation; (): none
 
     def episodes_of(self, row: str) -> int:
         return self.row_episodes.get(row, self.sizes.eval_episodes)
@@ -147,13 +154,20 @@ def run(
     *,
     resume: list[str] | None = None,
     resumed_from: int = 0,
+    redo_if_changed: bool = False,
 ) -> Step:
     """Run one step of the job unless its output `done` exists (None: always run); output goes to a log file.
 
     The command and its duration are kept beside the log, so a resumed job still reports them. With `resume`,
     that command continues a stopped run of `command` from step `resumed_from`, and `command` is recorded.
+    With `redo_if_changed`, a step whose recorded command differs from `command` (an evaluation of another
+    checkpoint) runs again over its output.
     """
     record = log_dir / f"{name.replace(' ', '_')}.json"
+    made = done is not None and done.exists() and record.exists()
+    if redo_if_changed and made and json.loads(record.read_text())["command"] != shlex.join(command):
+        print(f"[redo] {name}: its command changed since {done} was made", flush=True)
+        done.unlink()
     if done is not None and done.exists():
         print(f"[skip] {name}: {done} exists", flush=True)
         if record.exists():
@@ -179,7 +193,7 @@ def run(
 
 
 def build_dataset(job: Job, kind: str, split: str, episodes: int) -> Step:
-    root = job.data / ("eval" if split == "eval" else kind)
+    root = job.data / (kind if split == "train" else split)
     command = [str(BIN / "python"), "-m", "dataset_builders", job.suite, "--task", job.task, "--kind", kind]
     command += ["--split", split, "--episodes", str(episodes), "--root", str(root)]
     command += ["--workers", str(min(os.cpu_count() or 1, 8))]
@@ -233,35 +247,97 @@ def lerobot_train(job: Job, name: str, config: str, steps: int | None, out: Path
     return run(name, command, None, job.logs, resume=[*resume, "--resume=true"], resumed_from=progress[0])
 
 
-def train_model(job: Job, model: str) -> tuple[Path, list[Step]]:
+@dataclass(frozen=True)
+class Candidate:
+    """One seed's training of a model's last stage, and that stage's evaluation on the validation split."""
+
+    seed: int
+    checkpoint: Path
+    training: Step
+    validation: Step
+    result: dict  # report.rows' row of the validation run: successes, n, max_reward, ...
+
+
+@dataclass(frozen=True)
+class Model:
+    """What a row evaluates: its checkpoint, the training steps that made it and, with `--select-seeds`,
+    every seed's candidate for its last stage (the checkpoint is the chosen one's)."""
+
+    checkpoint: Path
+    training: list[Step]
+    candidates: list[Candidate]
+
+
+def config_seed(config_file: Path) -> int | None:
+    """The training seed of a lerobot-train config file: its own `seed`, else lerobot-train's default."""
+    default = next(field.default for field in fields(TrainPipelineConfig) if field.name == "seed")
+    return yaml.safe_load(config_file.read_text()).get("seed", default)
+
+
+def train_model(job: Job, model: str) -> Model:
     """Train what a row evaluates: Slot-MPC's three stages (with SAVi or the auto-encoder) or GC-BC.
 
-    Returns the checkpoint and the training steps. Slot-MPC's stages go to train/<stage>, the auto-encoder
-    ablation's to train/autoencoder/<stage>, GC-BC to train/gcbc.
+    Slot-MPC's stages go to train/<stage>, the auto-encoder ablation's to train/autoencoder/<stage>, GC-BC to
+    train/gcbc. With `--select-seeds`, the last stage is trained once per seed (the config's own seed in
+    train/.../<stage>, another in <stage>_seed<seed>) and the candidate that solves the most validation
+    episodes alone is kept (ties: the higher mean max reward, then the seed listed first).
     """
-    train_dir, sizes = job.out / "train", job.sizes
+    sizes = job.sizes
     if model == "gcbc":
-        out = train_dir / "gcbc"
-        return checkpoint_of(out), [lerobot_train(job, "train gcbc", "gcbc", sizes.gcbc_steps, out)]
-    steps = {"savi": sizes.savi_steps, "dynamics": sizes.dynamics_steps, "policy": sizes.policy_steps}
-    root, prefix = (train_dir, "") if model == "slot_mpc" else (train_dir / model, f"{model} ")
-    trained, previous = [], ("--policy.scene_model=autoencoder",) if model == "autoencoder" else ()
-    settings = [f"--policy.{setting}" for setting in job.settings]
-    for stage in STAGES:
+        root, prefix, steps, settings = job.out / "train", "", {"gcbc": sizes.gcbc_steps}, []
+    else:
+        root, prefix = (
+            (job.out / "train", "") if model == "slot_mpc" else (job.out / "train" / model, f"{model} ")
+        )
+        steps = {"savi": sizes.savi_steps, "dynamics": sizes.dynamics_steps, "policy": sizes.policy_steps}
+        settings = [f"--policy.{setting}" for setting in job.settings]
+    previous = ["--policy.scene_model=autoencoder"] if model == "autoencoder" else []
+    *earlier, last = steps
+    trained = []
+    for stage in earlier:
         out = root / stage
         trained.append(
             lerobot_train(job, f"train {prefix}{stage}", stage, steps[stage], out, *previous, *settings)
         )
-        previous = (f"--policy.path={checkpoint_of(out)}",)
-    return checkpoint_of(root / STAGES[-1]), trained
+        previous = [f"--policy.path={checkpoint_of(out)}"]
+    name, extra = f"train {prefix}{last}", (*previous, *settings)
+    if not job.seeds:
+        out = root / last
+        return Model(
+            checkpoint_of(out), [*trained, lerobot_train(job, name, last, steps[last], out, *extra)], []
+        )
+    own_seed, candidates = config_seed(job.configs / f"{last}.yaml"), []
+    for seed in job.seeds:
+        own = seed == own_seed  # trained as without selection, where it would be
+        out = root / (last if own else f"{last}_seed{seed}")
+        seeded = [] if own else [f"--seed={seed}"]
+        training = lerobot_train(
+            job, name if own else f"{name} seed {seed}", last, steps[last], out, *extra, *seeded
+        )
+        validation_dir = job.out / "eval" / "val" / f"{model}_seed{seed}"
+        validation = lerobot_eval(
+            job,
+            f"validate {prefix}{last} seed {seed}",
+            VALIDATION_ROW[model],
+            checkpoint_of(out),
+            "val",
+            sizes.val_episodes,
+            validation_dir,
+        )
+        result = report.rows(f"seed {seed}", validation_dir)[0]
+        candidates.append(Candidate(seed, checkpoint_of(out), training, validation, result))
+    chosen = max(candidates, key=lambda c: (c.result["successes"], c.result["max_reward"] or -math.inf))
+    return Model(chosen.checkpoint, [*trained, chosen.training], candidates)
 
 
-def evaluate(job: Job, row: str, checkpoint: Path) -> Step:
-    out = job.out / "eval" / row
+def lerobot_eval(
+    job: Job, name: str, row: str, checkpoint: Path, split: str, episodes: int, out: Path
+) -> Step:
+    """Evaluate `checkpoint` as `row` on the first `episodes` episodes of a split's data into `out` (again
+    when the command changed, e.g. another seed's checkpoint was chosen)."""
     command = [str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", *ROWS[row].eval_args]
     command += [f"--env.type=slotmpc_{job.suite}", f"--env.task={job.task}"]
-    episodes = job.episodes_of(row)
-    command += [f"--env.dataset_root={job.data / 'eval'}", f"--eval.n_episodes={episodes}"]
+    command += [f"--env.dataset_root={job.data / split}", f"--eval.n_episodes={episodes}"]
     if job.sizes.episode_length is not None:
         command.append(f"--env.episode_length={job.sizes.episode_length}")
     command += [
@@ -269,7 +345,39 @@ def evaluate(job: Job, row: str, checkpoint: Path) -> Step:
         f"--output_dir={out}",
         f"--policy.planning_log={out / 'planning_times.jsonl'}",
     ]
-    return run(f"evaluate {row}", command, out / "eval_info.json", job.logs)
+    return run(name, command, out / "eval_info.json", job.logs, redo_if_changed=True)
+
+
+def evaluate(job: Job, row: str, checkpoint: Path) -> Step:
+    out = job.out / "eval" / row
+    return lerobot_eval(job, f"evaluate {row}", row, checkpoint, "eval", job.episodes_of(row), out)
+
+
+def selection_note(job: Job, model: str, candidates: list[Candidate], chosen: Path) -> str:
+    """The page's account of one model's seed selection: each seed's validation result and its commands."""
+    what = {
+        "slot_mpc": "the policy prior",
+        "autoencoder": "the auto-encoder ablation's prior",
+        "gcbc": "GC-BC",
+    }
+    kept = next(c for c in candidates if c.checkpoint == chosen)
+    minutes = sum(c.training.seconds + c.validation.seconds for c in candidates) / 60
+    lines = [
+        f"**Seed selection of {what[model]}** (`--select-seeds {' '.join(map(str, job.seeds))}`): trained "
+        f"once per seed and evaluated alone on the validation split ({job.sizes.val_episodes} expert "
+        f"episodes, disjoint from the evaluation split); the rows use seed {kept.seed}'s, which solved the "
+        f"most (ties: the higher mean max reward, then the seed listed first). The {len(candidates)} "
+        f"trainings and validations took {minutes:.0f} min ({describe_hardware()}).",
+        "",
+        "| seed | validation successes/n | mean max reward | kept |",
+        "| --- | --- | --- | --- |",
+    ]
+    for c in candidates:
+        reward = "n/a" if c.result["max_reward"] is None else f"{c.result['max_reward']:.2f}"
+        mark = "yes" if c is kept else ""
+        lines.append(f"| {c.seed} | {c.result['successes']}/{c.result['n']} | {reward} | {mark} |")
+    commands = [command for c in candidates for command in (c.training.command, c.validation.command)]
+    return "\n".join(lines) + "\n\n" + shell_block(commands)
 
 
 def settings_off_paper(job: Job) -> list[str]:
@@ -353,7 +461,18 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
         metavar="FIELD=VALUE",
         help="slot_mpc config fields for every Slot-MPC training stage, over the profile's (e.g. num_slots=6)",
     )
+    parser.add_argument(
+        "--select-seeds",
+        nargs="+",
+        type=int,
+        default=[],
+        metavar="SEED",
+        help="train each model's last stage (the policy prior, GC-BC) once per seed and keep the one that "
+        "solves the most validation episodes alone (--val-episodes; default: one training, the config's seed)",
+    )
     args = parser.parse_args(argv)
+    if len(set(args.select_seeds)) != len(args.select_seeds) or len(args.select_seeds) == 1:
+        parser.error(f"--select-seeds: give two or more distinct seeds, got {args.select_seeds}")
     try:
         parse_settings(args.set)
     except ValueError as error:
@@ -379,7 +498,17 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
                 f"{sizes.eval_episodes} evaluation episodes."
             )
         row_episodes[row] = int(count)
-    job = Job(args.task, suite, configs, sizes, out, args.eval_batch_size, row_episodes, tuple(args.set))
+    job = Job(
+        args.task,
+        suite,
+        configs,
+        sizes,
+        out,
+        args.eval_batch_size,
+        row_episodes,
+        tuple(args.set),
+        tuple(args.select_seeds),
+    )
     return job, rows
 
 
@@ -394,16 +523,18 @@ def main(argv: list[str] | None = None) -> None:
         build_dataset(job, "expert", "train", sizes.expert_episodes),
         build_dataset(job, "expert", "eval", sizes.eval_episodes),
     ]
+    if job.seeds:
+        data_steps.append(build_dataset(job, "expert", "val", sizes.val_episodes))
     models = {model: train_model(job, model) for model in dict.fromkeys(ROWS[row].model for row in selected)}
     rows = []
     for row in selected:
-        checkpoint, training = models[ROWS[row].model]
-        evaluation = evaluate(job, row, checkpoint)
-        rows.append(manifest_row(row, data_steps, training, job.out / "eval" / row, evaluation))
+        model = models[ROWS[row].model]
+        evaluation = evaluate(job, row, model.checkpoint)
+        rows.append(manifest_row(row, data_steps, model.training, job.out / "eval" / row, evaluation))
 
     figures, decomposition = [], []
     if "slot_mpc" in models:  # the Slot-MPC checkpoint's slot decomposition, scores and predicted rollouts
-        checkpoint, training = models["slot_mpc"]
+        checkpoint, training = models["slot_mpc"].checkpoint, models["slot_mpc"].training
         entry = {"label": job.task, "checkpoint": str(checkpoint), "dataset_root": str(job.data / "eval")}
         figures.append(entry)
         lever = (
@@ -423,7 +554,12 @@ def main(argv: list[str] | None = None) -> None:
         "decomposition": decomposition,
         "notes": [
             f"**Settings.** Every Slot-MPC row uses {job.configs.relative_to(REPO)}, whose settings differ "
-            f"from SlotMPCConfig's defaults in: {', '.join(settings_off_paper(job)) or 'none'}."
+            f"from SlotMPCConfig's defaults in: {', '.join(settings_off_paper(job)) or 'none'}.",
+            *(
+                selection_note(job, name, model.candidates, model.checkpoint)
+                for name, model in models.items()
+                if model.candidates
+            ),
         ],
     }
     manifest, docs = job.out / "manifest.json", job.out / "docs"

@@ -3,6 +3,7 @@ then comparison rows added to the same run."""
 
 import json
 import math
+import shlex
 import shutil
 import subprocess
 import sys
@@ -73,6 +74,22 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     assert "[run ]" not in last.stdout and "[skip] results page" in last.stdout
     assert last.stdout.strip().splitlines()[-1] == first.stdout.strip().splitlines()[-1]
 
+    # Select the prior among two seeds: the config's own seed is the prior trained above, the other is new.
+    selecting = [*command, "--select-seeds", "1000", "2000", "--val-episodes", "1"]
+    chosen = subprocess.run(selecting, capture_output=True, text=True, timeout=900)
+    assert chosen.returncode == 0, chosen.stdout[-3000:] + chosen.stderr[-3000:]
+    assert "[run ] build expert val data" in chosen.stdout and "[skip] train policy:" in chosen.stdout
+    assert "[run ] train policy seed 2000" in chosen.stdout
+    assert chosen.stdout.count("[run ] validate policy seed") == 2
+    page = (tmp_path / "docs" / "results.md").read_text()
+    assert "**Seed selection of the policy prior** (`--select-seeds 1000 2000`)" in page
+    assert page.count(" | yes |") == 1
+    rows = json.loads((tmp_path / "manifest.json").read_text())["rows"]
+    prior_training = [row["train_commands"][-1] for row in rows if row["label"] == "slot-mpc (gradient)"][0]
+    kept_new = f"--output_dir={tmp_path / 'train' / 'policy_seed2000'}" in prior_training
+    assert kept_new == ("| 2000 | " in page.split(" | yes |")[0].splitlines()[-1])
+    assert ("[redo] evaluate gradient" in chosen.stdout) == kept_new
+
 
 def test_settings_off_the_defaults_are_listed_for_the_page():
     cpu = settings_off_paper(parse_job(["--task", "button-press-v3"])[0])
@@ -109,7 +126,7 @@ def test_every_task_has_cpu_configs_and_a_missing_config_folder_is_a_clear_error
 
 def test_evaluation_runs_environments_side_by_side_when_asked(monkeypatch, tmp_path):
     commands = {}
-    monkeypatch.setattr(pipeline, "run", lambda name, command, done, logs: commands.setdefault(name, command))
+    monkeypatch.setattr(pipeline, "run", lambda name, command, *_, **__: commands.setdefault(name, command))
     for batch, episodes, expected in ((10, 50, 10), (10, 4, 4), (None, 50, 1)):
         argv = ["--output", str(tmp_path), "--eval-episodes", str(episodes)]
         job, _ = parse_job(argv + (["--eval-batch-size", str(batch)] if batch else []))
@@ -120,7 +137,7 @@ def test_evaluation_runs_environments_side_by_side_when_asked(monkeypatch, tmp_p
 
 def test_a_row_can_be_evaluated_on_the_first_episodes_only(monkeypatch, capsys, tmp_path):
     commands = {}
-    monkeypatch.setattr(pipeline, "run", lambda name, command, done, logs: commands.setdefault(name, command))
+    monkeypatch.setattr(pipeline, "run", lambda name, command, *_, **__: commands.setdefault(name, command))
     argv = ["--output", str(tmp_path), "--eval-episodes", "50", "--eval-batch-size", "10"]
     job, _ = parse_job([*argv, "--row-episodes", "mppi=4"])
     for row in ("mppi", "gradient"):
@@ -215,3 +232,73 @@ def test_an_output_made_outside_the_job_is_not_credited_to_its_command(tmp_path,
     assert step.command.startswith("python -m dataset_builders --workers 2  # not run: ")
     assert "unrecorded command" in step.command and math.isnan(step.seconds)
     assert f"[skip] build data: {done} exists" in capsys.readouterr().out
+
+
+def test_select_seeds_keeps_the_candidate_that_solves_most_validation_episodes(monkeypatch, tmp_path):
+    """Each model's last stage is trained per seed (the config's own seed where it is trained without
+    selection) and validated alone; the most successes win, then the higher reward, then the first seed."""
+    validation = {"slot_mpc": {1000: (1, 2.0), 2000: (3, 1.0), 3000: (3, 0.5)}, "gcbc": {1000: (2, 1.0)}}
+    validation["gcbc"] |= {2000: (2, 1.0), 3000: (0, 4.0)}
+    commands = {}
+
+    def fake_run(name, command, done, logs, **_):
+        commands[name] = command
+        if name.startswith("validate"):
+            model, seed = "gcbc" if "gcbc" in name else "slot_mpc", int(name.split()[-1])
+            successes, reward = validation[model][seed]
+            metrics = {
+                "successes": [True] * successes + [False] * (4 - successes),
+                "max_rewards": [reward] * 4,
+            }
+            done.parent.mkdir(parents=True)
+            done.write_text(json.dumps({"per_task": [{"task_group": "lever-pull-v3", "metrics": metrics}]}))
+        return pipeline.Step(shlex.join(command), 60.0)
+
+    monkeypatch.setattr(pipeline, "run", fake_run)
+    job, _ = parse_job(
+        ["--output", str(tmp_path), "--task", "lever-pull-v3", "--select-seeds", "1000", "2000", "3000"]
+    )
+    prior, gcbc = pipeline.train_model(job, "slot_mpc"), pipeline.train_model(job, "gcbc")
+
+    assert prior.checkpoint == checkpoint_of(tmp_path / "train" / "policy_seed2000")
+    assert gcbc.checkpoint == checkpoint_of(tmp_path / "train" / "gcbc")  # seed 1000, listed first
+    assert [step.command for step in prior.training] == [
+        shlex.join(commands[f"train {stage}"]) for stage in ("savi", "dynamics")
+    ] + [shlex.join(commands["train policy seed 2000"])]
+    assert not any("--seed" in argument for argument in commands["train policy"] + commands["train gcbc"])
+    assert "--seed=3000" in commands["train gcbc seed 3000"]
+    assert f"--output_dir={tmp_path / 'train' / 'gcbc_seed3000'}" in commands["train gcbc seed 3000"]
+    validate = commands["validate policy seed 3000"]
+    assert {"--policy.planner=none", f"--env.dataset_root={tmp_path / 'data' / 'val'}"} <= set(validate)
+    assert {
+        "--eval.n_episodes=20",
+        f"--policy.path={checkpoint_of(tmp_path / 'train' / 'policy_seed3000')}",
+    } <= (set(validate))
+    assert not any("planner" in argument for argument in commands["validate gcbc seed 1000"])
+
+    note = pipeline.selection_note(job, "slot_mpc", prior.candidates, prior.checkpoint)
+    assert "**Seed selection of the policy prior** (`--select-seeds 1000 2000 3000`)" in note
+    assert "| 1000 | 1/4 | 2.00 |  |\n| 2000 | 3/4 | 1.00 | yes |\n| 3000 | 3/4 | 0.50 |  |" in note
+    assert "took 6 min" in note and shlex.join(validate) in note
+
+
+def test_select_seeds_needs_two_distinct_seeds(capsys):
+    for seeds in (["1000"], ["1000", "1000"]):
+        with pytest.raises(SystemExit):
+            parse_job(["--select-seeds", *seeds])
+        assert "--select-seeds: give two or more distinct seeds" in capsys.readouterr().err
+
+
+def test_an_evaluation_whose_command_changed_runs_again(tmp_path, capsys):
+    done = tmp_path / "out" / "eval_info.json"
+    write = [sys.executable, "-c", f"import pathlib; pathlib.Path({str(done)!r}).write_text('{{}}')"]
+    done.parent.mkdir()
+    run("evaluate gradient", write, done, tmp_path, redo_if_changed=True)
+    run("evaluate gradient", write, done, tmp_path, redo_if_changed=True)
+    assert "[skip] evaluate gradient" in capsys.readouterr().out
+    other = [*write, "--policy.path=another"]
+    step = run("evaluate gradient", other, done, tmp_path, redo_if_changed=True)
+    assert "[redo] evaluate gradient: its command changed" in capsys.readouterr().out
+    assert step.command == shlex.join(other) and done.is_file()
+    run("build data", write, done, tmp_path)  # other steps keep what exists
+    assert "[skip] build data" in capsys.readouterr().out
