@@ -5,10 +5,10 @@ evaluates with `lerobot-eval` using gradient MPC and the policy prior alone, pri
 Wilson intervals and the planning time per step, and writes a results page (the layout of docs/cpu_profile/results.md).
 `--rows all` adds the paper's comparison rows on the same data and evaluation episodes: w/o policy, MPPI,
 the non-object-centric auto-encoder ablation and GC-BC; `--row-episodes mppi=20` evaluates a slow row on the
-first 20 evaluation episodes only. `--select-seeds 1000 2000 3000` trains the last stage of each model (the
-policy prior, GC-BC) once per seed and keeps the one that solves the most episodes of a validation split. `--set FIELD=VALUE ...` changes slot_mpc config fields in every Slot-MPC
+first 20 evaluation episodes only. `--set FIELD=VALUE ...` changes slot_mpc config fields in every Slot-MPC
 training stage (e.g. `--set num_slots=6`: a lever tried end to end; give it its own `--output`), and the
-page's settings note lists them.
+page's settings note lists them. `--select-seeds 1000 2000 3000` trains the last stage of each model (the
+policy prior, GC-BC) once per seed and keeps the one that solves the most episodes of a validation split.
 
 - `--profile cpu` (default; configs/cpu/<task>/): sized for a 2-core CPU; on button-press-v3 (the default
   task) it is the README's main job, `make demo`.
