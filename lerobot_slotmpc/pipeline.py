@@ -353,14 +353,15 @@ def evaluate(job: Job, row: str, checkpoint: Path) -> Step:
     return lerobot_eval(job, f"evaluate {row}", row, checkpoint, "eval", job.episodes_of(row), out)
 
 
-def selection_note(job: Job, model: str, candidates: list[Candidate], chosen: Path) -> str:
+def selection_note(job: Job, model: str, trained: Model) -> str:
     """The page's account of one model's seed selection: each seed's validation result and its commands."""
     what = {
         "slot_mpc": "the policy prior",
         "autoencoder": "the auto-encoder ablation's prior",
         "gcbc": "GC-BC",
     }
-    kept = next(c for c in candidates if c.checkpoint == chosen)
+    candidates = trained.candidates
+    kept = next(c for c in candidates if c.checkpoint == trained.checkpoint)
     minutes = sum(c.training.seconds + c.validation.seconds for c in candidates) / 60
     lines = [
         f"**Seed selection of {what[model]}** (`--select-seeds {' '.join(map(str, job.seeds))}`): trained "
@@ -555,11 +556,7 @@ def main(argv: list[str] | None = None) -> None:
         "notes": [
             f"**Settings.** Every Slot-MPC row uses {job.configs.relative_to(REPO)}, whose settings differ "
             f"from SlotMPCConfig's defaults in: {', '.join(settings_off_paper(job)) or 'none'}.",
-            *(
-                selection_note(job, name, model.candidates, model.checkpoint)
-                for name, model in models.items()
-                if model.candidates
-            ),
+            *(selection_note(job, name, model) for name, model in models.items() if model.candidates),
         ],
     }
     manifest, docs = job.out / "manifest.json", job.out / "docs"

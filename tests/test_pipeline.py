@@ -276,7 +276,7 @@ def test_select_seeds_keeps_the_candidate_that_solves_most_validation_episodes(m
     } <= (set(validate))
     assert not any("planner" in argument for argument in commands["validate gcbc seed 1000"])
 
-    note = pipeline.selection_note(job, "slot_mpc", prior.candidates, prior.checkpoint)
+    note = pipeline.selection_note(job, "slot_mpc", prior)
     assert "**Seed selection of the policy prior** (`--select-seeds 1000 2000 3000`)" in note
     assert "| 1000 | 1/4 | 2.00 |  |\n| 2000 | 3/4 | 1.00 | yes |\n| 3000 | 3/4 | 0.50 |  |" in note
     assert "took 6 min" in note and shlex.join(validate) in note
