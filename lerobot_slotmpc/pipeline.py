@@ -8,7 +8,9 @@ the non-object-centric auto-encoder ablation and GC-BC; `--row-episodes mppi=20`
 first 20 evaluation episodes only. `--set FIELD=VALUE ...` changes slot_mpc config fields in every Slot-MPC
 training stage (e.g. `--set num_slots=6`: a lever tried end to end; give it its own `--output`), and the
 page's settings note lists them. `--select-seeds 1000 2000 3000` trains the last stage of each model (the
-policy prior, GC-BC) once per seed and keeps the one that solves the most episodes of a validation split.
+policy prior, GC-BC) once per seed and keeps the one that solves the most episodes of a validation split;
+`--select-savi-seeds 1000 2000 3000` trains SAVi once per seed and the later stages on the one whose slots
+split that split's frames into objects best (scored on simulator masks).
 
 - `--profile cpu` (default; configs/cpu/<task>/): sized for a 2-core CPU; on button-press-v3 (the default
   task) it is the README's main job, `make demo`.
@@ -29,7 +31,8 @@ import shlex
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, fields, replace
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, replace
 from itertools import pairwise
 from pathlib import Path
 
@@ -51,6 +54,9 @@ TRAINING_DATA = {"savi": "random", "dynamics": "random", "policy": "expert", "gc
 # How a model's candidates (one per `--select-seeds` seed) are evaluated on the validation split: the policy
 # prior alone (its planner would cost far more evaluation time and plans from the prior's proposal anyway).
 VALIDATION_ROW = {"slot_mpc": "none", "autoencoder": "none", "gcbc": "gcbc"}
+# How `--select-savi-seeds` ranks SAVi seeds: evaluation.decomposition's FG-ARI, then mBO, of the validation
+# frames' slots tracked through their episodes as select_action tracks them.
+SAVI_SCORE = ("fg_ari_tracked", "mbo_tracked")
 # Training steps between the checkpoints of a stage, so that a job stopped mid-training (a session's end)
 # resumes from the last one instead of from step 0.
 CHECKPOINT_EVERY = 400
@@ -119,6 +125,12 @@ class Job:
     row_episodes: dict[str, int]  # rows evaluated on the first N evaluation episodes rather than all
     settings: tuple[str, ...] = ()  # `FIELD=VALUE` slot_mpc config fields set in every Slot-MPC stage
     seeds: tuple[int, ...] = ()  # training seeds of each model's last stage, one kept on validation; (): none
+    savi_seeds: tuple[int, ...] = ()  # training seeds of Slot-MPC's SAVi, one kept on validation; (): none
+
+    @property
+    def validates(self) -> bool:
+        """Whether the job builds a validation split (to select seeds on)."""
+        return bool(self.seeds or self.savi_seeds)
 
     def episodes_of(self, row: str) -> int:
         return self.row_episodes.get(row, self.sizes.eval_episodes)
@@ -197,7 +209,7 @@ def build_dataset(job: Job, kind: str, split: str, episodes: int) -> Step:
     command = [str(BIN / "python"), "-m", "dataset_builders", job.suite, "--task", job.task, "--kind", kind]
     command += ["--split", split, "--episodes", str(episodes), "--root", str(root)]
     command += ["--workers", str(min(os.cpu_count() or 1, 8))]
-    if kind == "random" and job.mask_losses:
+    if kind == "random" and job.mask_losses or split == "val" and job.savi_seeds:
         command.append("--masks")
     return run(f"build {kind} {split} data", command, root / "meta" / "info.json", job.logs)
 
@@ -249,23 +261,26 @@ def lerobot_train(job: Job, name: str, config: str, steps: int | None, out: Path
 
 @dataclass(frozen=True)
 class Candidate:
-    """One seed's training of a model's last stage, and that stage's evaluation on the validation split."""
+    """One seed's training of a stage, and its measure on the validation split."""
 
     seed: int
     checkpoint: Path
     training: Step
     validation: Step
-    result: dict  # report.rows' row of the validation run: successes, n, max_reward, ...
+    result: dict  # the last stage's: report.rows' row of its run alone (successes, n, max_reward, ...);
+    # SAVi's: evaluation.decomposition's scores
 
 
 @dataclass(frozen=True)
 class Model:
-    """What a row evaluates: its checkpoint, the training steps that made it and, with `--select-seeds`,
-    every seed's candidate for its last stage (the checkpoint is the chosen one's)."""
+    """What a row evaluates: its checkpoint, the training steps that made it, every seed's candidate for its
+    last stage with `--select-seeds` (the checkpoint is the chosen one's) and for SAVi with
+    `--select-savi-seeds` (the later stages are trained on the chosen one)."""
 
     checkpoint: Path
     training: list[Step]
     candidates: list[Candidate]
+    savi_candidates: list[Candidate] = field(default_factory=list)
 
 
 def config_seed(config_file: Path) -> int | None:
@@ -280,7 +295,10 @@ def train_model(job: Job, model: str) -> Model:
     Slot-MPC's stages go to train/<stage>, the auto-encoder ablation's to train/autoencoder/<stage>, GC-BC to
     train/gcbc. With `--select-seeds`, the last stage is trained once per seed (the config's own seed in
     train/.../<stage>, another in <stage>_seed<seed>) and the candidate that solves the most validation
-    episodes alone is kept (ties: the higher mean max reward, then the seed listed first).
+    episodes alone is kept (ties: the higher mean max reward, then the seed listed first). With
+    `--select-savi-seeds`, Slot-MPC's SAVi is trained once per seed (another seed's in
+    train/savi_seed<seed>/savi, where its later stages go too) and the one whose slots split the validation
+    frames into objects best is kept (`SAVI_SCORE`).
     """
     sizes = job.sizes
     if model == "gcbc":
@@ -293,41 +311,103 @@ def train_model(job: Job, model: str) -> Model:
         settings = [f"--policy.{setting}" for setting in job.settings]
     previous = ["--policy.scene_model=autoencoder"] if model == "autoencoder" else []
     *earlier, last = steps
-    trained = []
+    trained, savi_candidates, tag = [], [], model
+    if model == "slot_mpc" and job.savi_seeds:
+        savi_candidates, kept = select_savi(job, root, steps["savi"], settings)
+        if kept.seed != config_seed(job.configs / "savi.yaml"):
+            root, prefix, tag = (
+                root / f"savi_seed{kept.seed}",
+                f"savi{kept.seed} ",
+                f"{model}_savi{kept.seed}",
+            )
+        earlier, trained, previous = earlier[1:], [kept.training], [f"--policy.path={kept.checkpoint}"]
     for stage in earlier:
         out = root / stage
         trained.append(
             lerobot_train(job, f"train {prefix}{stage}", stage, steps[stage], out, *previous, *settings)
         )
         previous = [f"--policy.path={checkpoint_of(out)}"]
-    name, extra = f"train {prefix}{last}", (*previous, *settings)
+    name, extra = f"train {prefix}{last}", [*previous, *settings]
     if not job.seeds:
         out = root / last
         return Model(
-            checkpoint_of(out), [*trained, lerobot_train(job, name, last, steps[last], out, *extra)], []
+            checkpoint_of(out),
+            [*trained, lerobot_train(job, name, last, steps[last], out, *extra)],
+            [],
+            savi_candidates,
         )
-    own_seed, candidates = config_seed(job.configs / f"{last}.yaml"), []
-    for seed in job.seeds:
-        own = seed == own_seed  # trained as without selection, where it would be
-        out = root / (last if own else f"{last}_seed{seed}")
-        seeded = [] if own else [f"--seed={seed}"]
-        training = lerobot_train(
-            job, name if own else f"{name} seed {seed}", last, steps[last], out, *extra, *seeded
-        )
-        validation_dir = job.out / "eval" / "val" / f"{model}_seed{seed}"
+
+    def validate(seed: int, checkpoint: Path) -> tuple[Step, dict]:
+        out = job.out / "eval" / "val" / f"{tag}_seed{seed}"
         validation = lerobot_eval(
             job,
             f"validate {prefix}{last} seed {seed}",
             VALIDATION_ROW[model],
-            checkpoint_of(out),
+            checkpoint,
             "val",
             sizes.val_episodes,
-            validation_dir,
+            out,
         )
-        result = report.rows(f"seed {seed}", validation_dir)[0]
-        candidates.append(Candidate(seed, checkpoint_of(out), training, validation, result))
+        return validation, report.rows(f"seed {seed}", out)[0]
+
+    def out_of(seed: int, own: bool) -> Path:
+        return root / (last if own else f"{last}_seed{seed}")
+
+    candidates = train_seeds(job, name, last, steps[last], job.seeds, extra, out_of, validate)
     chosen = max(candidates, key=lambda c: (c.result["successes"], c.result["max_reward"] or -math.inf))
-    return Model(chosen.checkpoint, [*trained, chosen.training], candidates)
+    return Model(chosen.checkpoint, [*trained, chosen.training], candidates, savi_candidates)
+
+
+def train_seeds(
+    job: Job,
+    name: str,
+    stage: str,
+    steps: int | None,
+    seeds: tuple[int, ...],
+    extra: list[str],
+    out_of: Callable[[int, bool], Path],
+    measure: Callable[[int, Path], tuple[Step, dict]],
+) -> list[Candidate]:
+    """Train `stage` once per seed into `out_of(seed, own)` (own: the config's own seed, trained without
+    `--seed`, as without selection) and measure each checkpoint on the validation split."""
+    own_seed, candidates = config_seed(job.configs / f"{stage}.yaml"), []
+    for seed in seeds:
+        own = seed == own_seed
+        out, seeded = out_of(seed, own), [] if own else [f"--seed={seed}"]
+        training = lerobot_train(
+            job, name if own else f"{name} seed {seed}", stage, steps, out, *extra, *seeded
+        )
+        validation, result = measure(seed, checkpoint_of(out))
+        candidates.append(Candidate(seed, checkpoint_of(out), training, validation, result))
+    return candidates
+
+
+def select_savi(
+    job: Job, root: Path, steps: int | None, settings: list[str]
+) -> tuple[list[Candidate], Candidate]:
+    """SAVi trained once per `--select-savi-seeds` seed (the config's own in <root>/savi, another in
+    <root>/savi_seed<seed>/savi), each scored on the validation split; and the best by `SAVI_SCORE`."""
+    candidates = train_seeds(
+        job,
+        "train savi",
+        "savi",
+        steps,
+        job.savi_seeds,
+        settings,
+        lambda seed, own: (root if own else root / f"savi_seed{seed}") / "savi",
+        lambda seed, checkpoint: score_savi(job, seed, checkpoint),
+    )
+    return candidates, max(candidates, key=lambda c: tuple(c.result[score] for score in SAVI_SCORE))
+
+
+def score_savi(job: Job, seed: int, checkpoint: Path) -> tuple[Step, dict]:
+    """evaluation.decomposition's scores of a SAVi checkpoint on the validation split's object masks."""
+    scores = job.out / "eval" / "val" / f"savi_seed{seed}" / "decomposition.json"
+    scores.parent.mkdir(parents=True, exist_ok=True)
+    command = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.decomposition"]
+    command += [f"--policy-path={checkpoint}", f"--dataset-root={job.data / 'val'}", f"--json={scores}"]
+    step = run(f"score savi seed {seed}", command, scores, job.logs, redo_if_changed=True)
+    return step, json.loads(scores.read_text())
 
 
 def lerobot_eval(
@@ -362,23 +442,73 @@ def selection_note(job: Job, model: str, trained: Model) -> str:
     }
     candidates = trained.candidates
     kept = next(c for c in candidates if c.checkpoint == trained.checkpoint)
-    minutes = sum(c.training.seconds + c.validation.seconds for c in candidates) / 60
-    lines = [
+    intro = (
         f"**Seed selection of {what[model]}** (`--select-seeds {' '.join(map(str, job.seeds))}`): trained "
         f"once per seed and evaluated alone on the validation split ({job.sizes.val_episodes} expert "
         f"episodes, disjoint from the evaluation split); the rows use seed {kept.seed}'s, which solved the "
-        f"most (ties: the higher mean max reward, then the seed listed first). The {len(candidates)} "
-        f"trainings and validations took {minutes:.0f} min ({describe_hardware()}).",
+        "most (ties: the higher mean max reward, then the seed listed first)."
+    )
+
+    def cells(c: Candidate) -> list[str]:
+        reward = "n/a" if c.result["max_reward"] is None else f"{c.result['max_reward']:.2f}"
+        return [f"{c.result['successes']}/{c.result['n']}", reward]
+
+    return candidates_note(intro, ["validation successes/n", "mean max reward"], cells, candidates, kept)
+
+
+def savi_selection_note(job: Job, trained: Model) -> str:
+    """The page's account of the SAVi seed selection: each seed's slot scores on the validation split and
+    the commands."""
+    candidates = trained.savi_candidates
+    kept = next(c for c in candidates if c.training == trained.training[0])
+    intro = (
+        f"**Seed selection of SAVi** (`--select-savi-seeds {' '.join(map(str, job.savi_seeds))}`): trained "
+        "once per seed, its slots scored against the simulator's object masks of the validation split "
+        f"({job.sizes.val_episodes} expert episodes, disjoint from the evaluation split; the masks are used to "
+        f"choose, never by select_action); the later stages train on seed {kept.seed}'s, the highest FG-ARI "
+        "of slots tracked through the episodes (ties: mBO, then the seed listed first)."
+    )
+
+    def cells(c: Candidate) -> list[str]:
+        scores = ("fg_ari_tracked", "mbo_tracked", "fg_ari", "mbo")
+        return [f"{c.result[score]:.3f}" for score in scores]
+
+    columns = ["FG-ARI tracked", "mBO tracked", "FG-ARI afresh", "mBO afresh"]
+    return candidates_note(intro, columns, cells, candidates, kept)
+
+
+def candidates_note(
+    intro: str,
+    columns: list[str],
+    cells: Callable[[Candidate], list[str]],
+    candidates: list[Candidate],
+    kept: Candidate,
+) -> str:
+    """A seed selection's note: `intro` and the time, a table of each seed's `cells`, every command."""
+    minutes = sum(c.training.seconds + c.validation.seconds for c in candidates) / 60
+    lines = [
+        f"{intro} The {len(candidates)} trainings and validations took {minutes:.0f} min "
+        f"({describe_hardware()}).",
         "",
-        "| seed | validation successes/n | mean max reward | kept |",
-        "| --- | --- | --- | --- |",
+        "| seed | " + " | ".join(columns) + " | kept |",
+        "| --- " * (len(columns) + 2) + "|",
     ]
     for c in candidates:
-        reward = "n/a" if c.result["max_reward"] is None else f"{c.result['max_reward']:.2f}"
-        mark = "yes" if c is kept else ""
-        lines.append(f"| {c.seed} | {c.result['successes']}/{c.result['n']} | {reward} | {mark} |")
+        lines.append(f"| {c.seed} | " + " | ".join(cells(c)) + f" | {'yes' if c is kept else ''} |")
     commands = [command for c in candidates for command in (c.training.command, c.validation.command)]
     return "\n".join(lines) + "\n\n" + shell_block(commands)
+
+
+def check_val_masks(job: Job) -> None:
+    """Exit with the fix where the validation split was built without the object masks SAVi's selection
+    scores (by a run without `--select-savi-seeds`)."""
+    info = json.loads((job.data / "val" / "meta" / "info.json").read_text())
+    if SlotMPCConfig.segmentation_key not in info["features"]:
+        sys.exit(
+            f"{job.data / 'val'} has no object masks ({SlotMPCConfig.segmentation_key}): it was built "
+            "without --select-savi-seeds, which scores SAVi on them. Delete that folder and run again: the "
+            "pipeline builds it anew with --masks."
+        )
 
 
 def settings_off_paper(job: Job) -> list[str]:
@@ -471,9 +601,23 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
         help="train each model's last stage (the policy prior, GC-BC) once per seed and keep the one that "
         "solves the most validation episodes alone (--val-episodes; default: one training, the config's seed)",
     )
+    parser.add_argument(
+        "--select-savi-seeds",
+        nargs="+",
+        type=int,
+        default=[],
+        metavar="SEED",
+        help="train Slot-MPC's SAVi once per seed and keep the one whose slots split the validation split's "
+        "frames into its simulator objects best (FG-ARI, then mBO, tracked; the split then records object "
+        "masks); the later stages train on it (default: one training, the config's seed)",
+    )
     args = parser.parse_args(argv)
-    if len(set(args.select_seeds)) != len(args.select_seeds) or len(args.select_seeds) == 1:
-        parser.error(f"--select-seeds: give two or more distinct seeds, got {args.select_seeds}")
+    for flag, seeds in (
+        ("--select-seeds", args.select_seeds),
+        ("--select-savi-seeds", args.select_savi_seeds),
+    ):
+        if len(set(seeds)) != len(seeds) or len(seeds) == 1:
+            parser.error(f"{flag}: give two or more distinct seeds, got {seeds}")
     try:
         parse_settings(args.set)
     except ValueError as error:
@@ -509,6 +653,7 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
         row_episodes,
         tuple(args.set),
         tuple(args.select_seeds),
+        tuple(args.select_savi_seeds),
     )
     return job, rows
 
@@ -524,8 +669,10 @@ def main(argv: list[str] | None = None) -> None:
         build_dataset(job, "expert", "train", sizes.expert_episodes),
         build_dataset(job, "expert", "eval", sizes.eval_episodes),
     ]
-    if job.seeds:
+    if job.validates:
         data_steps.append(build_dataset(job, "expert", "val", sizes.val_episodes))
+        if job.savi_seeds:
+            check_val_masks(job)
     models = {model: train_model(job, model) for model in dict.fromkeys(ROWS[row].model for row in selected)}
     rows = []
     for row in selected:
@@ -541,6 +688,8 @@ def main(argv: list[str] | None = None) -> None:
         lever = (
             f"simulator object masks ({', '.join(job.mask_losses)})" if job.mask_losses else "unsupervised"
         )
+        if job.savi_seeds:
+            lever += "; SAVi seed kept on the validation split's object masks (--select-savi-seeds)"
         savi_minutes = training[0].seconds / 60
         decomposition.append(
             entry | {"lever": lever, "training": f"SAVi {savi_minutes:.0f} min, {describe_hardware()}"}
@@ -556,6 +705,7 @@ def main(argv: list[str] | None = None) -> None:
         "notes": [
             f"**Settings.** Every Slot-MPC row uses {job.configs.relative_to(REPO)}, whose settings differ "
             f"from SlotMPCConfig's defaults in: {', '.join(settings_off_paper(job)) or 'none'}.",
+            *(savi_selection_note(job, model) for model in models.values() if model.savi_candidates),
             *(selection_note(job, name, model) for name, model in models.items() if model.candidates),
         ],
     }

@@ -282,11 +282,72 @@ def test_select_seeds_keeps_the_candidate_that_solves_most_validation_episodes(m
     assert "took 6 min" in note and shlex.join(validate) in note
 
 
+def test_select_savi_seeds_trains_the_later_stages_on_the_best_decomposing_savi(monkeypatch, tmp_path):
+    """SAVi is trained per seed and scored on the validation split's masks; the highest tracked FG-ARI wins
+    (ties: mBO), and the later stages, with their own seed selection, train on it in its own folder."""
+    scores = {1000: (0.18, 0.30), 2000: (0.75, 0.39), 3000: (0.75, 0.40)}
+    commands = {}
+
+    def fake_run(name, command, done, logs, **_):
+        commands[name] = command
+        if name.startswith(("score", "validate")):
+            done.parent.mkdir(parents=True, exist_ok=True)
+        if name.startswith("score"):
+            fg_ari, mbo = scores[int(name.split()[-1])]
+            done.write_text(
+                json.dumps({"fg_ari_tracked": fg_ari, "mbo_tracked": mbo, "fg_ari": 0.5, "mbo": 0.25})
+            )
+        if name.startswith("validate"):
+            metrics = {"successes": [True, False], "max_rewards": [1.0, 0.5]}
+            done.write_text(json.dumps({"per_task": [{"task_group": "lever-pull-v3", "metrics": metrics}]}))
+        return pipeline.Step(shlex.join(command), 60.0)
+
+    monkeypatch.setattr(pipeline, "run", fake_run)
+    seeds = ["--select-savi-seeds", "1000", "2000", "3000", "--select-seeds", "1000", "2000"]
+    job, _ = parse_job(["--output", str(tmp_path), "--task", "lever-pull-v3", *seeds])
+    prior = pipeline.train_model(job, "slot_mpc")
+
+    kept = tmp_path / "train" / "savi_seed3000"
+    assert prior.checkpoint == checkpoint_of(kept / "policy")  # the prior's seeds tie: the first is kept
+    assert not any("--seed" in argument for argument in commands["train savi"])
+    assert "--seed=3000" in commands["train savi seed 3000"]
+    assert f"--output_dir={kept / 'savi'}" in commands["train savi seed 3000"]
+    score = commands["score savi seed 2000"]
+    assert f"--dataset-root={tmp_path / 'data' / 'val'}" in score
+    assert f"--policy-path={checkpoint_of(tmp_path / 'train' / 'savi_seed2000' / 'savi')}" in score
+    dynamics = commands["train savi3000 dynamics"]
+    assert {f"--output_dir={kept / 'dynamics'}", f"--policy.path={checkpoint_of(kept / 'savi')}"} <= set(
+        dynamics
+    )
+    assert f"--output_dir={kept / 'policy_seed2000'}" in commands["train savi3000 policy seed 2000"]
+    validate = commands["validate savi3000 policy seed 2000"]
+    assert f"--output_dir={tmp_path / 'eval' / 'val' / 'slot_mpc_savi3000_seed2000'}" in validate
+    assert [step.command for step in prior.training] == [
+        shlex.join(commands[name])
+        for name in ("train savi seed 3000", "train savi3000 dynamics", "train savi3000 policy")
+    ]
+
+    note = pipeline.savi_selection_note(job, prior)
+    assert "**Seed selection of SAVi** (`--select-savi-seeds 1000 2000 3000`)" in note
+    table = "| 1000 | 0.180 | 0.300 | 0.500 | 0.250 |  |\n| 2000 | 0.750 | 0.390 | 0.500 | 0.250 |  |\n"
+    assert table + "| 3000 | 0.750 | 0.400 | 0.500 | 0.250 | yes |" in note
+    assert "took 6 min" in note and shlex.join(score) in note
+    assert "--masks" in pipeline.build_dataset(job, "expert", "val", 20).command.split()
+
+
+def test_select_savi_seeds_needs_a_validation_split_with_object_masks(tmp_path):
+    job, _ = parse_job(["--output", str(tmp_path), "--select-savi-seeds", "1000", "2000"])
+    write_synthetic_dataset(job.data / "val", episodes=1, length=2)
+    with pytest.raises(SystemExit, match="has no object masks .*Delete that folder and run again"):
+        pipeline.check_val_masks(job)
+
+
 def test_select_seeds_needs_two_distinct_seeds(capsys):
-    for seeds in (["1000"], ["1000", "1000"]):
-        with pytest.raises(SystemExit):
-            parse_job(["--select-seeds", *seeds])
-        assert "--select-seeds: give two or more distinct seeds" in capsys.readouterr().err
+    for flag in ("--select-seeds", "--select-savi-seeds"):
+        for seeds in (["1000"], ["1000", "1000"]):
+            with pytest.raises(SystemExit):
+                parse_job([flag, *seeds])
+            assert f"{flag}: give two or more distinct seeds" in capsys.readouterr().err
 
 
 def test_an_evaluation_whose_command_changed_runs_again(tmp_path, capsys):
