@@ -90,6 +90,11 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     assert kept_new == ("| 2000 | " in page.split(" | yes |")[0].splitlines()[-1])
     assert ("[redo] evaluate gradient" in chosen.stdout) == kept_new
 
+    # SAVi's seed selection scores object masks, which that validation split was built without.
+    savi = subprocess.run([*command, "--select-savi-seeds", "1000", "2000"], capture_output=True, text=True)
+    assert savi.returncode != 0 and "has no object masks" in savi.stderr, savi.stderr[-3000:]
+    assert "[run ]" not in savi.stdout and (tmp_path / "data" / "val" / "meta" / "info.json").is_file()
+
 
 def test_settings_off_the_defaults_are_listed_for_the_page():
     cpu = settings_off_paper(parse_job(["--task", "button-press-v3"])[0])
