@@ -59,6 +59,9 @@ num_workers: 2
 # 2400 steps, not 4800 (session 39, docs/cpu_profile/lever-pull-v3/savi_steps): the longer-trained SAVi scores
 # higher (tracked 0.756 / 0.374) but its priors solve fewer episodes, 7.7 of 50 on average over three training
 # seeds against 12.7 here (docs/cpu_profile/lever-pull-v3/seeds, session 40; one seed spans 2-24).
+# SAVi's own seed decides whether its slots are objects: on one AVX512-BF16 EPYC seeds 1000 and 3000 collapse
+# (tracked FG-ARI 0.18, 0.14), seed 2000 does not (0.75); the pipeline's --select-savi-seeds keeps the best
+# (docs/cpu_profile/lever-pull-v3/savi_seeds, session 42).
 steps: 2400
 save_freq: 800
 log_freq: 50
