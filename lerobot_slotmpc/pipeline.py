@@ -39,6 +39,8 @@ from pathlib import Path
 import yaml
 from lerobot.configs.train import TrainPipelineConfig
 
+from dataset_builders.metadata import MASKS_KEY
+
 from .configuration_slot_mpc import STAGES, SlotMPCConfig
 from .envs import TASKS
 from .evaluation import decomposition as decomposition_metric, report
@@ -503,9 +505,9 @@ def check_val_masks(job: Job) -> None:
     """Exit with the fix where the validation split was built without the object masks SAVi's selection
     scores (by a run without `--select-savi-seeds`)."""
     info = json.loads((job.data / "val" / "meta" / "info.json").read_text())
-    if SlotMPCConfig.segmentation_key not in info["features"]:
+    if MASKS_KEY not in info["features"]:
         sys.exit(
-            f"{job.data / 'val'} has no object masks ({SlotMPCConfig.segmentation_key}): it was built "
+            f"{job.data / 'val'} has no object masks ({MASKS_KEY}): it was built "
             "without --select-savi-seeds, which scores SAVi on them. Delete that folder and run again: the "
             "pipeline builds it anew with --masks."
         )
