@@ -10,7 +10,8 @@ training stage (e.g. `--set num_slots=6`: a lever tried end to end; give it its 
 page's settings note lists them. `--select-seeds 1000 2000 3000` trains the last stage of each model (the
 policy prior, GC-BC) once per seed and keeps the one that solves the most episodes of a validation split;
 `--select-savi-seeds 1000 2000 3000` trains SAVi once per seed and the later stages on the one whose slots
-split that split's frames into objects best (scored on simulator masks).
+split that split's frames into objects best (scored on simulator masks); with `--savi-race-steps 400` the
+seeds are compared at step 400 of their runs and only the best is trained on.
 
 - `--profile cpu` (default; configs/cpu/<task>/): sized for a 2-core CPU; on button-press-v3 (the default
   task) it is the README's main job, `make demo`.
@@ -28,6 +29,7 @@ import json
 import math
 import os
 import shlex
+import signal
 import subprocess
 import sys
 import time
@@ -37,6 +39,7 @@ from itertools import pairwise
 from pathlib import Path
 
 import yaml
+from lerobot.common.train_utils import get_step_identifier
 from lerobot.configs.train import TrainPipelineConfig
 
 from dataset_builders.metadata import MASKS_KEY
@@ -128,6 +131,7 @@ class Job:
     settings: tuple[str, ...] = ()  # `FIELD=VALUE` slot_mpc config fields set in every Slot-MPC stage
     seeds: tuple[int, ...] = ()  # training seeds of each model's last stage, one kept on validation; (): none
     savi_seeds: tuple[int, ...] = ()  # training seeds of Slot-MPC's SAVi, one kept on validation; (): none
+    savi_race_steps: int | None = None  # SAVi's seeds compared at this step, only the best trained on
 
     @property
     def validates(self) -> bool:
@@ -169,13 +173,15 @@ def run(
     resume: list[str] | None = None,
     resumed_from: int = 0,
     redo_if_changed: bool = False,
+    stop_when: Callable[[], bool] | None = None,
 ) -> Step:
     """Run one step of the job unless its output `done` exists (None: always run); output goes to a log file.
 
     The command and its duration are kept beside the log, so a resumed job still reports them. With `resume`,
     that command continues a stopped run of `command` from step `resumed_from`, and `command` is recorded.
     With `redo_if_changed`, a step whose recorded command differs from `command` (an evaluation of another
-    checkpoint) runs again over its output.
+    checkpoint) runs again over its output. With `stop_when`, the command is stopped (its process group
+    terminated) as soon as that returns True, checked every second, and the step counts as done.
     """
     record = log_dir / f"{name.replace(' ', '_')}.json"
     made = done is not None and done.exists() and record.exists()
@@ -196,14 +202,31 @@ def run(
     print(f"[run ] {name}: {shlex.join(executed)}\n       log: {log}", flush=True)
     start = time.perf_counter()
     with open(log, "w") as out:
-        result = subprocess.run(executed, stdout=out, stderr=subprocess.STDOUT, cwd=REPO)
-    if result.returncode != 0:
+        process = subprocess.Popen(
+            executed, stdout=out, stderr=subprocess.STDOUT, cwd=REPO, start_new_session=True
+        )
+        returncode = wait_or_stop(process, stop_when)
+    if returncode != 0:
         tail = "".join(log.read_text().splitlines(keepends=True)[-30:])
-        sys.exit(f"[fail] {name} (exit {result.returncode}); last lines of {log}:\n{tail}")
+        sys.exit(f"[fail] {name} (exit {returncode}); last lines of {log}:\n{tail}")
     step = Step(shlex.join(command), time.perf_counter() - start, resumed_from)
     record.write_text(json.dumps(vars(step)))
     print(f"[done] {name} in {step.seconds:.0f} s", flush=True)
     return step
+
+
+def wait_or_stop(process: subprocess.Popen, stop_when: Callable[[], bool] | None) -> int:
+    """The exit code of `process`; 0 where `stop_when` turned True first and the process was terminated
+    (with its children, e.g. a training's data-loading workers)."""
+    if stop_when is None:
+        return process.wait()
+    while process.poll() is None:
+        if stop_when():
+            os.killpg(process.pid, signal.SIGTERM)
+            process.wait()
+            return 0
+        time.sleep(1)
+    return process.returncode
 
 
 def build_dataset(job: Job, kind: str, split: str, episodes: int) -> Step:
@@ -240,25 +263,58 @@ def training_threads(config_file: Path) -> list[str]:
     return ["env", f"OMP_NUM_THREADS={max(1, (os.cpu_count() or 1) - workers)}"]
 
 
-def lerobot_train(job: Job, name: str, config: str, steps: int | None, out: Path, *extra: str) -> Step:
-    """Train one model into `out` (skipped once finished; a stopped run resumes from its last checkpoint)."""
+def training_length(config_file: Path, steps: int | None) -> tuple[int, int]:
+    """(training steps, steps between checkpoints) of a pipeline training: `steps` with a checkpoint every
+    `CHECKPOINT_EVERY`, or where `steps` is None the config file's."""
+    if steps is not None:
+        return steps, min(steps, CHECKPOINT_EVERY)
+    return config_value(config_file, "steps"), config_value(config_file, "save_freq")
+
+
+def lerobot_train(
+    job: Job, name: str, config: str, steps: int | None, out: Path, *extra: str, stop_at: int | None = None
+) -> Step:
+    """Train one model into `out` (skipped once finished; a stopped run resumes from its last checkpoint).
+
+    With `stop_at` (a checkpoint's step), the run is stopped once it has saved that step's checkpoint: the
+    model at that point of the whole run, its schedule included. A later call without it finishes the run.
+    """
     config_file = job.configs / f"{config}.yaml"
     threads = training_threads(config_file)
     command = [*threads, str(BIN / "lerobot-train"), f"--config_path={config_file}"]
     command += [f"--dataset.root={job.data / TRAINING_DATA[config]}", f"--output_dir={out}"]
     if steps is not None:
-        command += [f"--steps={steps}", f"--save_freq={min(steps, CHECKPOINT_EVERY)}", "--log_freq=50"]
+        command += [
+            f"--steps={steps}",
+            f"--save_freq={training_length(config_file, steps)[1]}",
+            "--log_freq=50",
+        ]
     command += extra
+    done, until, stop = checkpoint_of(out), None, None
+    if stop_at is not None:
+        done = step_checkpoint(out, stop_at, training_length(config_file, steps)[0])
+        until = stop_at
+
+        def stop() -> bool:
+            progress = training_progress(out)
+            return progress is not None and progress[0] >= stop_at
+
     progress = training_progress(out)
-    if progress is None or progress[0] >= progress[1]:
-        return run(name, command, checkpoint_of(out), job.logs)
+    if progress is None or progress[0] >= (progress[1] if until is None else until):
+        return run(name, command, done, job.logs, stop_when=stop)
     print(f"[resume] {name} from step {progress[0]} of {progress[1]}", flush=True)
     resume = [
         *threads,
         str(BIN / "lerobot-train"),
         f"--config_path={checkpoint_of(out) / 'train_config.json'}",
+        "--resume=true",
     ]
-    return run(name, command, None, job.logs, resume=[*resume, "--resume=true"], resumed_from=progress[0])
+    return run(name, command, None, job.logs, resume=resume, resumed_from=progress[0], stop_when=stop)
+
+
+def step_checkpoint(out: Path, step: int, steps: int) -> Path:
+    """The checkpoint lerobot-train saves at `step` of a `steps`-step run in `out`."""
+    return out / "checkpoints" / get_step_identifier(step, steps) / "pretrained_model"
 
 
 @dataclass(frozen=True)
@@ -283,12 +339,13 @@ class Model:
     training: list[Step]
     candidates: list[Candidate]
     savi_candidates: list[Candidate] = field(default_factory=list)
+    savi_kept: Candidate | None = None  # the SAVi kept (with a race, trained on to the end and scored again)
 
 
-def config_seed(config_file: Path) -> int | None:
-    """The training seed of a lerobot-train config file: its own `seed`, else lerobot-train's default."""
-    default = next(field.default for field in fields(TrainPipelineConfig) if field.name == "seed")
-    return yaml.safe_load(config_file.read_text()).get("seed", default)
+def config_value(config_file: Path, name: str):
+    """A top-level field of a lerobot-train config file: its own value, else lerobot-train's default."""
+    default = next(field.default for field in fields(TrainPipelineConfig) if field.name == name)
+    return yaml.safe_load(config_file.read_text()).get(name, default)
 
 
 def train_model(job: Job, model: str) -> Model:
@@ -313,16 +370,17 @@ def train_model(job: Job, model: str) -> Model:
         settings = [f"--policy.{setting}" for setting in job.settings]
     previous = ["--policy.scene_model=autoencoder"] if model == "autoencoder" else []
     *earlier, last = steps
-    trained, savi_candidates, tag = [], [], model
+    trained, savi_candidates, savi_kept, tag = [], [], None, model
     if model == "slot_mpc" and job.savi_seeds:
-        savi_candidates, kept = select_savi(job, root, steps["savi"], settings)
-        if kept.seed != config_seed(job.configs / "savi.yaml"):
+        savi_candidates, savi_kept, savi_training = select_savi(job, root, steps["savi"], settings)
+        if savi_kept.seed != config_value(job.configs / "savi.yaml", "seed"):
             root, prefix, tag = (
-                root / f"savi_seed{kept.seed}",
-                f"savi{kept.seed} ",
-                f"{model}_savi{kept.seed}",
+                root / f"savi_seed{savi_kept.seed}",
+                f"savi{savi_kept.seed} ",
+                f"{model}_savi{savi_kept.seed}",
             )
-        earlier, trained, previous = earlier[1:], [kept.training], [f"--policy.path={kept.checkpoint}"]
+        earlier, trained = earlier[1:], [savi_training]
+        previous = [f"--policy.path={savi_kept.checkpoint}"]
     for stage in earlier:
         out = root / stage
         trained.append(
@@ -337,6 +395,7 @@ def train_model(job: Job, model: str) -> Model:
             [*trained, lerobot_train(job, name, last, steps[last], out, *extra)],
             [],
             savi_candidates,
+            savi_kept,
         )
 
     def validate(seed: int, checkpoint: Path) -> tuple[Step, dict]:
@@ -357,7 +416,29 @@ def train_model(job: Job, model: str) -> Model:
 
     candidates = train_seeds(job, name, last, steps[last], job.seeds, extra, out_of, validate)
     chosen = max(candidates, key=lambda c: (c.result["successes"], c.result["max_reward"] or -math.inf))
-    return Model(chosen.checkpoint, [*trained, chosen.training], candidates, savi_candidates)
+    return Model(chosen.checkpoint, [*trained, chosen.training], candidates, savi_candidates, savi_kept)
+
+
+def train_seed(
+    job: Job,
+    name: str,
+    stage: str,
+    steps: int | None,
+    seed: int,
+    extra: list[str],
+    out_of: Callable[[int, bool], Path],
+    stop_at: int | None = None,
+) -> tuple[Path, Step]:
+    """Train `stage` with `seed` into `out_of(seed, own)` (own: the config's own seed, trained without
+    `--seed`, as without selection), up to `stop_at` if given; the checkpoint it made, and the step."""
+    config_file = job.configs / f"{stage}.yaml"
+    own = seed == config_value(config_file, "seed")
+    out, seeded = out_of(seed, own), [] if own else [f"--seed={seed}"]
+    label = (name if own else f"{name} seed {seed}") + ("" if stop_at is None else f" to step {stop_at}")
+    training = lerobot_train(job, label, stage, steps, out, *extra, *seeded, stop_at=stop_at)
+    if stop_at is None:
+        return checkpoint_of(out), training
+    return step_checkpoint(out, stop_at, training_length(config_file, steps)[0]), training
 
 
 def train_seeds(
@@ -369,26 +450,30 @@ def train_seeds(
     extra: list[str],
     out_of: Callable[[int, bool], Path],
     measure: Callable[[int, Path], tuple[Step, dict]],
+    stop_at: int | None = None,
 ) -> list[Candidate]:
-    """Train `stage` once per seed into `out_of(seed, own)` (own: the config's own seed, trained without
-    `--seed`, as without selection) and measure each checkpoint on the validation split."""
-    own_seed, candidates = config_seed(job.configs / f"{stage}.yaml"), []
+    """`train_seed` for each seed, each checkpoint measured on the validation split."""
+    candidates = []
     for seed in seeds:
-        own = seed == own_seed
-        out, seeded = out_of(seed, own), [] if own else [f"--seed={seed}"]
-        training = lerobot_train(
-            job, name if own else f"{name} seed {seed}", stage, steps, out, *extra, *seeded
-        )
-        validation, result = measure(seed, checkpoint_of(out))
-        candidates.append(Candidate(seed, checkpoint_of(out), training, validation, result))
+        checkpoint, training = train_seed(job, name, stage, steps, seed, extra, out_of, stop_at)
+        validation, result = measure(seed, checkpoint)
+        candidates.append(Candidate(seed, checkpoint, training, validation, result))
     return candidates
 
 
 def select_savi(
     job: Job, root: Path, steps: int | None, settings: list[str]
-) -> tuple[list[Candidate], Candidate]:
+) -> tuple[list[Candidate], Candidate, Step]:
     """SAVi trained once per `--select-savi-seeds` seed (the config's own in <root>/savi, another in
-    <root>/savi_seed<seed>/savi), each scored on the validation split; and the best by `SAVI_SCORE`."""
+    <root>/savi_seed<seed>/savi), each scored on the validation split; the best by `SAVI_SCORE`; and the
+    training step that made it. With `--savi-race-steps N` every seed is trained and scored up to step N
+    only, and the best is trained on to the end and scored again (the kept candidate; its training step
+    counts the race's time too)."""
+    race = job.savi_race_steps
+
+    def out_of(seed: int, own: bool) -> Path:
+        return (root if own else root / f"savi_seed{seed}") / "savi"
+
     candidates = train_seeds(
         job,
         "train savi",
@@ -396,19 +481,31 @@ def select_savi(
         steps,
         job.savi_seeds,
         settings,
-        lambda seed, own: (root if own else root / f"savi_seed{seed}") / "savi",
-        lambda seed, checkpoint: score_savi(job, seed, checkpoint),
+        out_of,
+        lambda seed, checkpoint: score_savi(job, seed, checkpoint, race),
+        race,
     )
-    return candidates, max(candidates, key=lambda c: tuple(c.result[score] for score in SAVI_SCORE))
+    best = max(candidates, key=lambda c: tuple(c.result[score] for score in SAVI_SCORE))
+    if race is None:
+        return candidates, best, best.training
+    checkpoint, rest = train_seed(job, "train savi", "savi", steps, best.seed, settings, out_of)
+    scoring, scores = score_savi(job, best.seed, checkpoint)
+    resumed = 0 if rest.resumed_from == race else rest.resumed_from  # else stopped again after the race
+    whole = Step(rest.command, best.training.seconds + rest.seconds, resumed)
+    return candidates, Candidate(best.seed, checkpoint, rest, scoring, scores), whole
 
 
-def score_savi(job: Job, seed: int, checkpoint: Path) -> tuple[Step, dict]:
-    """evaluation.decomposition's scores of a SAVi checkpoint on the validation split's object masks."""
-    scores = job.out / "eval" / "val" / f"savi_seed{seed}" / "decomposition.json"
+def score_savi(job: Job, seed: int, checkpoint: Path, at_step: int | None = None) -> tuple[Step, dict]:
+    """evaluation.decomposition's scores of a SAVi checkpoint (that of step `at_step` of a race) on the
+    validation split's object masks."""
+    folder, name = job.out / "eval" / "val" / f"savi_seed{seed}", f"score savi seed {seed}"
+    scores = folder / ("decomposition.json" if at_step is None else f"decomposition_step{at_step}.json")
+    if at_step is not None:
+        name += f" at step {at_step}"
     scores.parent.mkdir(parents=True, exist_ok=True)
     command = [str(BIN / "python"), "-m", "lerobot_slotmpc.evaluation.decomposition"]
     command += [f"--policy-path={checkpoint}", f"--dataset-root={job.data / 'val'}", f"--json={scores}"]
-    step = run(f"score savi seed {seed}", command, scores, job.logs, redo_if_changed=True)
+    step = run(name, command, scores, job.logs, redo_if_changed=True)
     return step, json.loads(scores.read_text())
 
 
@@ -455,28 +552,45 @@ def selection_note(job: Job, model: str, trained: Model) -> str:
         reward = "n/a" if c.result["max_reward"] is None else f"{c.result['max_reward']:.2f}"
         return [f"{c.result['successes']}/{c.result['n']}", reward]
 
-    return candidates_note(intro, ["validation successes/n", "mean max reward"], cells, candidates, kept)
+    columns = ["validation successes/n", "mean max reward"]
+    return candidates_note(intro, columns, cells, candidates, kept.seed)
 
 
 def savi_selection_note(job: Job, trained: Model) -> str:
     """The page's account of the SAVi seed selection: each seed's slot scores on the validation split and
     the commands."""
-    candidates = trained.savi_candidates
-    kept = next(c for c in candidates if c.training == trained.training[0])
+    candidates, kept, race = trained.savi_candidates, trained.savi_kept, job.savi_race_steps
+    flags = f"--select-savi-seeds {' '.join(map(str, job.savi_seeds))}"
+    if race is None:
+        trained_for = "once per seed"
+    else:
+        total = training_length(job.configs / "savi.yaml", job.sizes.savi_steps)[0]
+        flags += f" --savi-race-steps {race}"
+        trained_for = f"once per seed for {race} of its {total} steps (on the whole run's schedule)"
     intro = (
-        f"**Seed selection of SAVi** (`--select-savi-seeds {' '.join(map(str, job.savi_seeds))}`): trained "
-        "once per seed, its slots scored against the simulator's object masks of the validation split "
-        f"({job.sizes.val_episodes} expert episodes, disjoint from the evaluation split; the masks are used to "
-        f"choose, never by select_action); the later stages train on seed {kept.seed}'s, the highest FG-ARI "
-        "of slots tracked through the episodes (ties: mBO, then the seed listed first)."
+        f"**Seed selection of SAVi** (`{flags}`): trained {trained_for}, its slots scored against the "
+        f"simulator's object masks of the validation split ({job.sizes.val_episodes} expert episodes, "
+        "disjoint from the evaluation split; the masks are used to choose, never by select_action); the later "
+        f"stages train on seed {kept.seed}'s, the highest FG-ARI of slots tracked through the episodes (ties: "
+        "mBO, then the seed listed first)."
     )
+    finish = ()
+    if race is not None:
+        intro += (
+            f" Only that seed was trained on to step {total} (lerobot-train --resume from its step-{race} "
+            f"checkpoint) and scored again: tracked FG-ARI / mBO {kept.result['fg_ari_tracked']:.3f} / "
+            f"{kept.result['mbo_tracked']:.3f}."
+        )
+        finish = (kept.training, kept.validation)
 
     def cells(c: Candidate) -> list[str]:
         scores = ("fg_ari_tracked", "mbo_tracked", "fg_ari", "mbo")
         return [f"{c.result[score]:.3f}" for score in scores]
 
     columns = ["FG-ARI tracked", "mBO tracked", "FG-ARI afresh", "mBO afresh"]
-    return candidates_note(intro, columns, cells, candidates, kept)
+    if race is not None:
+        columns = [f"{column} at step {race}" for column in columns]
+    return candidates_note(intro, columns, cells, candidates, kept.seed, finish)
 
 
 def candidates_note(
@@ -484,21 +598,24 @@ def candidates_note(
     columns: list[str],
     cells: Callable[[Candidate], list[str]],
     candidates: list[Candidate],
-    kept: Candidate,
+    kept_seed: int,
+    finish: tuple[Step, ...] = (),
 ) -> str:
-    """A seed selection's note: `intro` and the time, a table of each seed's `cells`, every command."""
-    minutes = sum(c.training.seconds + c.validation.seconds for c in candidates) / 60
+    """A seed selection's note: `intro` and the time, a table of each seed's `cells`, every command (then
+    those of `finish`, the kept seed's steps after a race)."""
+    steps = [step for c in candidates for step in (c.training, c.validation)] + list(finish)
+    minutes = sum(step.seconds for step in steps) / 60
+    then = " and the kept seed's finishing steps" if finish else ""
     lines = [
-        f"{intro} The {len(candidates)} trainings and validations took {minutes:.0f} min "
+        f"{intro} The {len(candidates)} trainings and validations{then} took {minutes:.0f} min "
         f"({describe_hardware()}).",
         "",
         "| seed | " + " | ".join(columns) + " | kept |",
         "| --- " * (len(columns) + 2) + "|",
     ]
     for c in candidates:
-        lines.append(f"| {c.seed} | " + " | ".join(cells(c)) + f" | {'yes' if c is kept else ''} |")
-    commands = [command for c in candidates for command in (c.training.command, c.validation.command)]
-    return "\n".join(lines) + "\n\n" + shell_block(commands)
+        lines.append(f"| {c.seed} | " + " | ".join(cells(c)) + f" | {'yes' if c.seed == kept_seed else ''} |")
+    return "\n".join(lines) + "\n\n" + shell_block([step.command for step in steps])
 
 
 def check_val_masks(job: Job) -> None:
@@ -613,6 +730,13 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
         "frames into its simulator objects best (FG-ARI, then mBO, tracked; the split then records object "
         "masks); the later stages train on it (default: one training, the config's seed)",
     )
+    parser.add_argument(
+        "--savi-race-steps",
+        type=int,
+        metavar="N",
+        help="with --select-savi-seeds: train and score each seed only up to step N of its run (a checkpoint's "
+        "step) and train only the best on to the end (default: every seed trained to the end)",
+    )
     args = parser.parse_args(argv)
     for flag, seeds in (
         ("--select-seeds", args.select_seeds),
@@ -633,6 +757,16 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
         )
     overrides = {size.name: getattr(args, size.name) for size in fields(Sizes)}
     sizes = replace(PROFILES[args.profile][suite], **{k: v for k, v in overrides.items() if v is not None})
+    race = args.savi_race_steps
+    if race is not None:
+        if not args.select_savi_seeds:
+            parser.error("--savi-race-steps races the seeds of --select-savi-seeds: give those too")
+        total, every = training_length(configs / "savi.yaml", sizes.savi_steps)
+        if not 0 < race < total or race % every:
+            parser.error(
+                f"--savi-race-steps {race}: give a step at which SAVi saves a checkpoint (a multiple of "
+                f"{every}) below its {total} training steps"
+            )
     default_out = REPO / "outputs" / ("quickstart" if args.profile == "cpu" else args.task)
     out = (args.output or default_out).resolve()
     rows = list(ROWS) if "all" in args.rows else list(dict.fromkeys(args.rows))
@@ -656,6 +790,7 @@ def parse_job(argv: list[str] | None = None) -> tuple[Job, list[str]]:
         tuple(args.set),
         tuple(args.select_seeds),
         tuple(args.select_savi_seeds),
+        race,
     )
     return job, rows
 
@@ -691,7 +826,8 @@ def main(argv: list[str] | None = None) -> None:
             f"simulator object masks ({', '.join(job.mask_losses)})" if job.mask_losses else "unsupervised"
         )
         if job.savi_seeds:
-            lever += "; SAVi seed kept on the validation split's object masks (--select-savi-seeds)"
+            lever += "; SAVi seed kept on the validation split's object masks (--select-savi-seeds"
+            lever += ")" if job.savi_race_steps is None else f", raced to step {job.savi_race_steps})"
         savi_minutes = training[0].seconds / 60
         decomposition.append(
             entry | {"lever": lever, "training": f"SAVi {savi_minutes:.0f} min, {describe_hardware()}"}

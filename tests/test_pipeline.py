@@ -340,6 +340,89 @@ def test_select_savi_seeds_trains_the_later_stages_on_the_best_decomposing_savi(
     assert "--masks" in pipeline.build_dataset(job, "expert", "val", 20).command.split()
 
 
+def test_a_savi_race_finishes_only_the_seed_that_leads_at_its_step(monkeypatch, tmp_path):
+    """With --savi-race-steps, each seed trains and is scored up to that step of its run only; the leader
+    there is trained on to the end (resumed in its own folder), scored again, and the later stages train on
+    it, its race counted in its training time."""
+    at_race = {1000: (0.10, 0.30), 2000: (0.55, 0.35), 3000: (0.09, 0.25)}
+    commands, stops = {}, {}
+
+    def fake_run(name, command, done, logs, stop_when=None, **_):
+        commands[name], stops[name] = command, stop_when
+        if name.startswith("score"):
+            seed = int(name.split()[3])
+            fg_ari, mbo = at_race[seed] if name.endswith("at step 400") else (0.75, 0.40)
+            done.parent.mkdir(parents=True, exist_ok=True)
+            done.write_text(
+                json.dumps({"fg_ari_tracked": fg_ari, "mbo_tracked": mbo, "fg_ari": 0.5, "mbo": 0.25})
+            )
+        return pipeline.Step(shlex.join(command), 60.0)
+
+    monkeypatch.setattr(pipeline, "run", fake_run)
+    seeds = ["--select-savi-seeds", "1000", "2000", "3000", "--savi-race-steps", "400"]
+    job, _ = parse_job(["--output", str(tmp_path), "--task", "lever-pull-v3", "--savi-steps", "2400", *seeds])
+    prior = pipeline.train_model(job, "slot_mpc")
+
+    kept = tmp_path / "train" / "savi_seed2000"
+    raced = ["train savi to step 400", "train savi seed 2000 to step 400", "train savi seed 3000 to step 400"]
+    assert all(stops[name] is not None for name in raced)
+    assert "--steps=2400" in commands["train savi seed 3000 to step 400"]  # the whole run's schedule
+    score = commands["score savi seed 3000 at step 400"]
+    step400 = tmp_path / "train" / "savi_seed3000" / "savi" / "checkpoints" / "000400" / "pretrained_model"
+    assert f"--policy-path={step400}" in score
+    assert stops["train savi seed 2000"] is None and "train savi seed 1000" not in commands
+    assert commands["train savi seed 2000"] == commands["train savi seed 2000 to step 400"]
+    assert f"--policy-path={checkpoint_of(kept / 'savi')}" in commands["score savi seed 2000"]
+    assert f"--policy.path={checkpoint_of(kept / 'savi')}" in commands["train savi2000 dynamics"]
+    assert prior.training[0].seconds == 120.0 and prior.savi_kept.result["fg_ari_tracked"] == 0.75
+
+    note = pipeline.savi_selection_note(job, prior)
+    assert "`--select-savi-seeds 1000 2000 3000 --savi-race-steps 400`" in note
+    assert "for 400 of its 2400 steps" in note and "trained on to step 2400" in note
+    assert (
+        "| FG-ARI tracked at step 400 |" in note and "| 2000 | 0.550 | 0.350 | 0.500 | 0.250 | yes |" in note
+    )
+    assert (
+        "0.750 / 0.400" in note
+        and "took 8 min" in note
+        and shlex.join(commands["score savi seed 2000"]) in note
+    )
+
+
+def test_a_savi_race_needs_seeds_and_a_checkpoint_step_within_the_run(capsys):
+    race = ["--savi-steps", "2400", "--savi-race-steps"]
+    for argv, error in (
+        ([*race, "400"], "races the seeds of --select-savi-seeds"),
+        (["--select-savi-seeds", "1", "2", *race, "500"], "a multiple of 400) below its 2400 training steps"),
+        (
+            ["--select-savi-seeds", "1", "2", *race, "2400"],
+            "a multiple of 400) below its 2400 training steps",
+        ),
+    ):
+        with pytest.raises(SystemExit):
+            parse_job(argv)
+        assert error in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_training_told_to_stop_at_a_checkpoint_stops_there(monkeypatch, capsys, tmp_path):
+    """A real lerobot-train run stopped once it saved the step's checkpoint: the checkpoint is there, the run
+    is not finished (a later call resumes it, as a stopped training), and calling again skips it."""
+    monkeypatch.setattr(pipeline, "CHECKPOINT_EVERY", 1)
+    job, _ = parse_job(["--output", str(tmp_path)])
+    write_synthetic_dataset(job.data / "expert", episodes=2, length=10)
+    job.logs.mkdir()
+    small = ("--batch_size=2", "--num_workers=0")
+    out = tmp_path / "stopped"
+    step = pipeline.lerobot_train(job, "train stopped", "gcbc", 100_000, out, *small, stop_at=2)
+    assert (out / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors").is_file()
+    done, total = training_progress(out)
+    assert 2 <= done < total == 100_000 and "--steps=100000" in step.command
+    capsys.readouterr()
+    pipeline.lerobot_train(job, "train stopped", "gcbc", 100_000, out, *small, stop_at=2)
+    assert "[skip] train stopped" in capsys.readouterr().out
+
+
 def test_select_savi_seeds_needs_a_validation_split_with_object_masks(tmp_path):
     job, _ = parse_job(["--output", str(tmp_path), "--select-savi-seeds", "1000", "2000"])
     write_synthetic_dataset(job.data / "val", episodes=1, length=2)
