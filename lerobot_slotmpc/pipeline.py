@@ -290,17 +290,16 @@ def lerobot_train(
             "--log_freq=50",
         ]
     command += extra
-    done, until, stop = checkpoint_of(out), None, None
+    done, stop = checkpoint_of(out), None
     if stop_at is not None:
         done = step_checkpoint(out, stop_at, training_length(config_file, steps)[0])
-        until = stop_at
 
         def stop() -> bool:
             progress = training_progress(out)
             return progress is not None and progress[0] >= stop_at
 
     progress = training_progress(out)
-    if progress is None or progress[0] >= (progress[1] if until is None else until):
+    if progress is None or progress[0] >= (stop_at or progress[1]):
         return run(name, command, done, job.logs, stop_when=stop)
     print(f"[resume] {name} from step {progress[0]} of {progress[1]}", flush=True)
     resume = [
