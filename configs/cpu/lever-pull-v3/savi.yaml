@@ -61,7 +61,9 @@ num_workers: 2
 # seeds against 12.7 here (docs/cpu_profile/lever-pull-v3/seeds, session 40; one seed spans 2-24).
 # SAVi's own seed decides whether its slots are objects: on one AVX512-BF16 EPYC seeds 1000 and 3000 collapse
 # (tracked FG-ARI 0.18, 0.14), seed 2000 does not (0.75); the pipeline's --select-savi-seeds keeps the best
-# (docs/cpu_profile/lever-pull-v3/savi_seeds, session 42).
+# (docs/cpu_profile/lever-pull-v3/savi_seeds, session 42), and with --savi-race-steps 400 it compares them at
+# step 400, where the two that collapse already score lowest of eight seeds, and finishes only the best
+# (docs/cpu_profile/lever-pull-v3/savi_race, session 44).
 steps: 2400
 save_freq: 800
 log_freq: 50
