@@ -284,15 +284,11 @@ def lerobot_train(
     command = [*threads, str(BIN / "lerobot-train"), f"--config_path={config_file}"]
     command += [f"--dataset.root={job.data / TRAINING_DATA[config]}", f"--output_dir={out}"]
     if steps is not None:
-        command += [
-            f"--steps={steps}",
-            f"--save_freq={training_length(config_file, steps)[1]}",
-            "--log_freq=50",
-        ]
+        every = training_length(config_file, steps)[1]
+        command += [f"--steps={steps}", f"--save_freq={every}", "--log_freq=50"]
     command += extra
-    done, stop = checkpoint_of(out), None
+    done, stop = trained_checkpoint(job, config, steps, out, stop_at), None
     if stop_at is not None:
-        done = step_checkpoint(out, stop_at, training_length(config_file, steps)[0])
 
         def stop() -> bool:
             progress = training_progress(out)
@@ -311,9 +307,12 @@ def lerobot_train(
     return run(name, command, None, job.logs, resume=resume, resumed_from=progress[0], stop_when=stop)
 
 
-def step_checkpoint(out: Path, step: int, steps: int) -> Path:
-    """The checkpoint lerobot-train saves at `step` of a `steps`-step run in `out`."""
-    return out / "checkpoints" / get_step_identifier(step, steps) / "pretrained_model"
+def trained_checkpoint(job: Job, config: str, steps: int | None, out: Path, stop_at: int | None) -> Path:
+    """The checkpoint `lerobot_train` leaves in `out`: the last, or with `stop_at` the one saved at that step."""
+    if stop_at is None:
+        return checkpoint_of(out)
+    total = training_length(job.configs / f"{config}.yaml", steps)[0]
+    return out / "checkpoints" / get_step_identifier(stop_at, total) / "pretrained_model"
 
 
 @dataclass(frozen=True)
@@ -435,9 +434,7 @@ def train_seed(
     out, seeded = out_of(seed, own), [] if own else [f"--seed={seed}"]
     label = (name if own else f"{name} seed {seed}") + ("" if stop_at is None else f" to step {stop_at}")
     training = lerobot_train(job, label, stage, steps, out, *extra, *seeded, stop_at=stop_at)
-    if stop_at is None:
-        return checkpoint_of(out), training
-    return step_checkpoint(out, stop_at, training_length(config_file, steps)[0]), training
+    return trained_checkpoint(job, stage, steps, out, stop_at), training
 
 
 def train_seeds(
