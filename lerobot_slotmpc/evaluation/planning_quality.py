@@ -32,7 +32,9 @@ A setting is the checkpoint's planner config with `--set` applied, then one `--c
 - recorded progress: the fraction of problems where the episode's own slots the planner's horizon later
   (tracked from the recorded frames, no model involved) have a lower goal cost than the problem's slots:
   whether the objective itself counts the recorded episode's next steps as progress toward its goal (near
-  one half, no planner minimising it can follow the demonstration over that horizon);
+  one half, no planner minimising it can follow the demonstration over that horizon); and its reduction, the
+  median of 1 - the later slots' cost / the problem's: how much of the goal cost the recorded episode itself
+  removes over one horizon, the scale of what following it gains;
 - ms per plan: the median time of one plan (not counting the measurements).
 
 One line per setting, then the result as one JSON object on the last line (with `--json`, also written to
@@ -97,13 +99,21 @@ def predicted_cost(planner: Planner, slots: Tensor, goal_slots: Tensor, plan: Te
     return planner.goal_cost(goal_slots)(planner.dynamics.rollout(slots, plan)[:, -1:])[:, 0]
 
 
-def recorded_progress(planner: Planner, slots: Tensor, goal_slots: Tensor, later: Tensor) -> Tensor:
-    """1 where the recorded slots `later` (1, N, D), the planner's horizon after a problem's slots (1, N, D),
-    have a lower goal cost than they, else 0; NaN where the episode ends before (`later` not finite)."""
+def recorded_progress(
+    planner: Planner, slots: Tensor, goal_slots: Tensor, later: Tensor
+) -> dict[str, Tensor]:
+    """How much nearer the goal the recorded slots `later` (1, N, D), the planner's horizon after a problem's
+    slots (1, N, D), are: `recorded_progress` 1 where their goal cost is lower, else 0, and
+    `recorded_progress_reduction` 1 - their cost / the problem's (each (1,); NaN where the episode ends
+    before, `later` not finite)."""
     if not later.isfinite().all():
-        return slots.new_full((1,), torch.nan)
+        nan = slots.new_full((1,), torch.nan)
+        return {"recorded_progress": nan, "recorded_progress_reduction": nan}
     cost = planner.goal_cost(goal_slots)(torch.stack([slots, later], dim=1))[0]
-    return (cost[1] < cost[0]).float()[None]
+    return {
+        "recorded_progress": (cost[1] < cost[0]).float()[None],
+        "recorded_progress_reduction": (1 - cost[1] / cost[0])[None],
+    }
 
 
 def measure(
@@ -119,7 +129,7 @@ def measure(
     past the episode's end) `toward_recorded`'s (B,) values and whether the recorded plan is preferred
     (1 or 0) with its `recorded_plan_reduction` (NaN both where fewer than the planner's horizon of actions
     are recorded). With the episodes' tracked `recorded_slots` from each problem's step on (B, L + 1, N, D;
-    NaN past the end), also `recorded_progress` (B,) over the planner's horizon."""
+    NaN past the end), also `recorded_progress`'s two values (B,) over the planner's horizon."""
     rows = []
     recorded = [None] * len(slots) if recorded is None else recorded.split(1)
     later = [None] * len(slots)
@@ -154,7 +164,7 @@ def measure(
             rows[-1]["recorded_plan_preferred"] = preferred.where(recorded_cost.isfinite(), recorded_cost)
             rows[-1]["recorded_plan_reduction"] = 1 - recorded_cost / initial.cost
         if ahead is not None:
-            rows[-1]["recorded_progress"] = recorded_progress(planner, one, goal, ahead)
+            rows[-1] |= recorded_progress(planner, one, goal, ahead)
     return {key: torch.cat([row[key] for row in rows]) for key in rows[0]}
 
 
@@ -165,6 +175,10 @@ RECORDED = (
     "recorded_plan_preferred",
     "recorded_progress",
 )
+
+
+# Medians over the problems that count (the relative reductions).
+RECORDED_MEDIANS = ("recorded_plan_reduction", "recorded_progress_reduction")
 
 
 def nan_to_none(value: float) -> float | None:
@@ -189,10 +203,9 @@ def summarize(measures: dict[str, Tensor]) -> dict[str, float]:
     summary |= {
         f"{key}_mean": nan_to_none(measures[key].nanmean().item()) for key in RECORDED if key in measures
     }
-    if "recorded_plan_reduction" in measures:
-        summary["recorded_plan_reduction"] = nan_to_none(
-            measures["recorded_plan_reduction"].nanquantile(0.5).item()
-        )
+    summary |= {
+        key: nan_to_none(measures[key].nanquantile(0.5).item()) for key in RECORDED_MEDIANS if key in measures
+    }
     return summary
 
 
@@ -285,7 +298,8 @@ def format_setting(result: dict) -> str:
         f"{result['recorded_distance_initial_mean']:.4f} -> {result['recorded_distance_planned_mean']:.4f}, "
         f"recorded plan preferred in {format_percent(result['recorded_plan_preferred_mean'])} of problems "
         f"(median reduction {format_percent(result['recorded_plan_reduction'], 1)}), "
-        f"recorded progress in {format_percent(result['recorded_progress_mean'])}"
+        f"recorded progress in {format_percent(result['recorded_progress_mean'])} "
+        f"(median reduction {format_percent(result['recorded_progress_reduction'], 1)})"
     )
 
 

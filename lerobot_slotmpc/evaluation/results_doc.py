@@ -311,6 +311,7 @@ def planning_row(label: str, result: dict) -> str:
         percent(get("recorded_plan_preferred_mean")),
         percent(get("recorded_plan_reduction")),
         percent(get("recorded_progress_mean")),
+        percent(get("recorded_progress_reduction")),
         f"{result['ms_per_plan']:.0f}",
     ]
     return "| " + " | ".join(cells) + " |"
@@ -322,7 +323,7 @@ def planning_section(entries: list[dict], base: Path) -> list[str]:
         "| run | setting (planner) | predicted goal cost, prior -> planned | median reduction | "
         "executed action change, mean / max | cosine toward the demonstration | "
         "distance to the demonstration's action, prior -> planned | demonstration preferred | "
-        "demonstration's median reduction | recorded progress | ms per plan |"
+        "demonstration's median reduction | recorded progress | recorded median reduction | ms per plan |"
     )
     table = [header, "| --- " * (header.count("|") - 1) + "|"]
     for entry in entries:
@@ -342,7 +343,8 @@ def planning_section(entries: list[dict], base: Path) -> list[str]:
         "distances to the demonstration's; how often, and by how much (median relative reduction), the "
         "model predicts the demonstration's own plan over the horizon cheaper than the prior's; and how often "
         "the episode's own slots a horizon later are nearer the goal (no model: does the objective count the "
-        "demonstration as progress). Milliseconds are one plan's, for one problem.",
+        "demonstration as progress), and the median fraction of the goal cost they remove (what following "
+        "the demonstration for one horizon gains). Milliseconds are one plan's, for one problem.",
         *produced,
     ]
 

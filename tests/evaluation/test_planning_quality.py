@@ -85,7 +85,11 @@ def test_cli_compares_settings_on_held_out_frames(tmp_path, tiny_checkpoint, cap
     # The recorded slots 3 steps on exist for every problem; progress does not depend on the optimiser.
     assert still["recorded_progress_mean"] in (0, 0.25, 0.5, 0.75, 1)
     assert adam["recorded_progress_mean"] == still["recorded_progress_mean"]
-    assert lines[0].endswith(f"recorded progress in {100 * still['recorded_progress_mean']:.0f}%")
+    assert adam["recorded_progress_reduction"] == still["recorded_progress_reduction"]
+    assert lines[0].endswith(
+        f"recorded progress in {100 * still['recorded_progress_mean']:.0f}% "
+        f"(median reduction {100 * still['recorded_progress_reduction']:.1f}%)"
+    )
 
 
 def test_a_recorded_plan_is_preferred_where_the_model_predicts_it_nearer_the_goal(problems):
@@ -117,6 +121,10 @@ def test_recorded_progress_counts_where_the_episodes_own_later_slots_are_nearer_
     measures = measure(planner, slots, goals, recorded_slots=recorded_slots)
     torch.testing.assert_close(measures["recorded_progress"][:2], torch.tensor([1.0, 0.0]))
     assert measures["recorded_progress"][2].isnan() and summarize(measures)["recorded_progress_mean"] == 0.5
+    # Reaching the goal removes its whole cost; moving away adds to it.
+    reduction = measures["recorded_progress_reduction"]
+    assert reduction[0] == pytest.approx(1) and reduction[1] < 0 and reduction[2].isnan()
+    assert summarize(measures)["recorded_progress_reduction"] == pytest.approx(reduction[:2].mean().item())
     with pytest.raises(ValueError, match="fewer than 1 \\+ the horizon"):
         measure(planner, slots, goals, recorded_slots=recorded_slots[:, : planner.horizon])
 

@@ -154,7 +154,8 @@ def test_planning_entries_give_a_table_of_each_setting(tiny_checkpoint, tmp_path
     ]
     planning_quality_main(arguments + settings + ["--json", str(tmp_path / "pq.json")])
     older = json.loads((tmp_path / "pq.json").read_text())
-    del older["settings"][1]["recorded_plan_reduction"]  # a run from before that number existed
+    for number in ("recorded_plan_reduction", "recorded_progress_reduction"):
+        del older["settings"][1][number]  # a run from before these numbers existed
     (tmp_path / "older.json").write_text(json.dumps(older))
     entry = {"commands": ["python -m lerobot_slotmpc.evaluation.planning_quality ..."], "hardware": "2-core"}
     planning = [
@@ -173,7 +174,7 @@ def test_planning_entries_give_a_table_of_each_setting(tiny_checkpoint, tmp_path
     assert "| 0.0% | 0.0000 / 0.0000 | 0.000 |" in lines[0]  # zero iterations leave the plan as it was
     assert (
         lines[3].startswith("| old | planner=gradient gradient_optimizer=adam (gradient) | ")
-        and lines[3].count("n/a") == 1
+        and lines[3].count("n/a") == 2
     )
     assert (
         "- old: `older.json`, 2-core\n\n```bash\npython -m lerobot_slotmpc.evaluation.planning_quality"
