@@ -11,6 +11,9 @@ policy:
   predictor_zero_init_head: true
 batch_size: 16
 num_workers: 2
+# The results pages train 900 steps (pipeline --dynamics-steps 900). 3600 on the same 80 random
+# episodes solved the same 28/50 and predicted the demonstrations' slots worse
+# (docs/cpu_profile/lever-pull-v3/dynamics_steps).
 steps: 2000
 save_freq: 1000
 log_freq: 50
