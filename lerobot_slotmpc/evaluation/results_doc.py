@@ -32,9 +32,12 @@ The manifest is a JSON object; relative paths in it are resolved against the man
   its planner settings:
     - ``label``: the run's name (checkpoint and split); ``result``: the JSON its ``--json`` wrote;
     - ``commands``: the exact commands that produced it; ``hardware``: free text, as for rows.
+- ``prediction`` (optional): a list of objects, one per `evaluation.prediction` run, giving a table of its
+  slot errors against the slots held still; keys as for ``planning`` (``result``: the JSON its ``--json``
+  wrote).
 - ``notes`` (optional): markdown paragraphs shown under the success table, e.g. what limited the runs.
 
-At least one row, figure, decomposition or planning entry is required. Rows of robosuite tasks also get a
+At least one row, figure, decomposition, planning or prediction entry is required. Rows of robosuite tasks also get a
 table of how far their episodes got (`evaluation.stages`). Writes OUT/results.md, OUT/success.png (the table
 as a bar plot, when there are rows), OUT/decomposition.json (each decomposition entry's scores by label, when
 there are entries) and each figure's PNGs. The markdown holds no timestamps and only the paths written in the
@@ -66,7 +69,8 @@ ROW_KEYS = ("label", "eval_dir", "train_commands", "hardware", "training_time")
 FIGURE_KEYS = ("label", "checkpoint", "dataset_root")
 FIGURE_DEFAULTS = {"episode": 0, "frames": 6, "horizon": 6}
 DECOMPOSITION_KEYS = ("label", "lever", "checkpoint", "dataset_root", "training")
-PLANNING_KEYS = ("label", "result", "commands", "hardware")
+# A planning or prediction entry: a measurement's JSON and how it was made.
+MEASUREMENT_KEYS = ("label", "result", "commands", "hardware")
 SUCCESS_PLOT = "success.png"
 DECOMPOSITION_SCORES = "decomposition.json"
 
@@ -88,11 +92,11 @@ def load_manifest(path: Path) -> dict:
     runs = manifest.get("rows", [])
     figures = [FIGURE_DEFAULTS | entry for entry in manifest.get("figures", [])]
     decomposition = manifest.get("decomposition", [])
-    planning = manifest.get("planning", [])
-    if not runs and not figures and not decomposition and not planning:
+    planning, prediction = manifest.get("planning", []), manifest.get("prediction", [])
+    if not runs and not figures and not decomposition and not planning and not prediction:
         raise ValueError(
             f"{path}: list at least one lerobot-eval run in 'rows', or one entry in 'figures', "
-            "'decomposition' or 'planning'"
+            "'decomposition', 'planning' or 'prediction'"
         )
     for row in runs:
         require_keys(row, ROW_KEYS, f"{path}: row")
@@ -100,8 +104,9 @@ def load_manifest(path: Path) -> dict:
         require_keys(entry, FIGURE_KEYS, f"{path}: figure")
     for entry in decomposition:
         require_keys(entry, DECOMPOSITION_KEYS, f"{path}: decomposition entry")
-    for entry in planning:
-        require_keys(entry, PLANNING_KEYS, f"{path}: planning entry")
+    for kind, entries in (("planning", planning), ("prediction", prediction)):
+        for entry in entries:
+            require_keys(entry, MEASUREMENT_KEYS, f"{path}: {kind} entry")
     stems = [file_stem(entry["label"]) for entry in figures]
     if len(set(stems)) != len(stems):
         raise ValueError(f"{path}: figure labels must give distinct file names, got {stems}")
@@ -121,6 +126,7 @@ def load_manifest(path: Path) -> dict:
         "figures": figures,
         "decomposition": decomposition,
         "planning": planning,
+        "prediction": prediction,
         "notes": manifest.get("notes", []),
     }
 
@@ -329,10 +335,6 @@ def planning_section(entries: list[dict], base: Path) -> list[str]:
     for entry in entries:
         result = json.loads((base / entry["result"]).read_text())
         table += [planning_row(entry["label"], setting) for setting in result["settings"]]
-    produced = [
-        f"- {entry['label']}: `{entry['result']}`, {entry['hardware']}\n\n{shell_block(entry['commands'])}"
-        for entry in entries
-    ]
     return [
         "## Planning quality",
         "\n".join(table),
@@ -345,7 +347,56 @@ def planning_section(entries: list[dict], base: Path) -> list[str]:
         "the episode's own slots a horizon later are nearer the goal (no model: does the objective count the "
         "demonstration as progress), and the median fraction of the goal cost they remove (what following "
         "the demonstration for one horizon gains). Milliseconds are one plan's, for one problem.",
-        *produced,
+        *produced_by(entries),
+    ]
+
+
+def produced_by(entries: list[dict]) -> list[str]:
+    """How each measurement entry was produced: its JSON, hardware and commands."""
+    return [
+        f"- {entry['label']}: `{entry['result']}`, {entry['hardware']}\n\n{shell_block(entry['commands'])}"
+        for entry in entries
+    ]
+
+
+def prediction_row(label: str, result: dict) -> str:
+    """One table row of an `evaluation.prediction` result."""
+    predicted, held = result["slot_error"], result["slot_error_held"]
+    other = result.get("slot_error_other_actions")
+    below = sum(p < h for p, h in zip(predicted["per_step"], held["per_step"], strict=True))
+    cells = [
+        label,
+        f"{result['clips']} x {result['horizon']} ({result['seeds']})",
+        " / ".join(f"{r['mean']:.5f}" if r else "n/a" for r in (predicted, held, other)),
+        " / ".join(f"{r['per_step'][0]:.5f}" for r in (predicted, held)),
+        " / ".join(f"{r['per_step'][-1]:.5f}" for r in (predicted, held)),
+        f"{below} of {result['horizon']}",
+        score(result.get("action_effect")),
+        f"{result['psnr']['mean']:.2f} / {result['psnr_savi']['mean']:.2f}",
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
+def prediction_section(entries: list[dict], base: Path) -> list[str]:
+    """The prediction table, one row per entry, then how each entry was produced."""
+    header = (
+        "| run | clips x steps (seeds) | slot error, predicted / held still / another clip's actions | "
+        "first step, predicted / held still | last step, predicted / held still | "
+        "steps predicted nearer than held still | action effect | PSNR, predicted / SAVi reconstruction |"
+    )
+    table = [header, "| --- " * (header.count("|") - 1) + "|"]
+    table += [prediction_row(e["label"], json.loads((base / e["result"]).read_text())) for e in entries]
+    return [
+        "## Prediction in slot space",
+        "\n".join(table),
+        "`python -m lerobot_slotmpc.evaluation.prediction` on held-out episodes cut into clips: cOCVP rolls "
+        "each clip's first tracked slots out under its recorded actions, and its slots are compared with the "
+        "slots SAVi tracks through the real frames (mean squared difference: the mean over the steps, and at "
+        "the first and the last step), against holding the first slots still and against the rollout under "
+        "another clip's actions. A model that has learnt the motion predicts nearer than held still; the "
+        "action effect is the error's rise under another clip's actions as a fraction of the held slots' "
+        "error; PSNR is of the decoded frames.",
+        *produced_by(entries),
     ]
 
 
@@ -396,6 +447,7 @@ def write_document(manifest_path: Path, out: Path, command: str) -> Path:
         ]
     sections += ["## Notes", *manifest["notes"]] if manifest["notes"] else []
     sections += planning_section(manifest["planning"], base) if manifest["planning"] else []
+    sections += prediction_section(manifest["prediction"], base) if manifest["prediction"] else []
     if manifest["rows"]:
         sections += ["## How each run was produced", *(run_section(run) for run in manifest["rows"])]
     if manifest["decomposition"]:

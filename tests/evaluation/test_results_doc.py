@@ -10,6 +10,7 @@ from PIL import Image
 
 from lerobot_slotmpc.evaluation.figures import PALETTE, slot_decomposition, success_bar_plot
 from lerobot_slotmpc.evaluation.planning_quality import main as planning_quality_main
+from lerobot_slotmpc.evaluation.prediction import main as prediction_main
 from lerobot_slotmpc.evaluation.report import rows
 from lerobot_slotmpc.evaluation.results_doc import load_manifest, main
 from lerobot_slotmpc.evaluation.trajectories import EpisodeReader
@@ -106,6 +107,9 @@ def test_incomplete_manifests_are_refused(tmp_path):
     path.write_text(json.dumps({"planning": [{"label": "sweep", "result": "pq.json"}]}))
     with pytest.raises(ValueError, match="planning entry 'sweep' lacks commands, hardware"):
         load_manifest(path)
+    path.write_text(json.dumps({"prediction": [{"label": "cocvp", "commands": []}]}))
+    with pytest.raises(ValueError, match="prediction entry 'cocvp' lacks result, hardware"):
+        load_manifest(path)
 
 
 def test_paired_rows_compare_two_runs_episode_by_episode(tmp_path):
@@ -180,6 +184,35 @@ def test_planning_entries_give_a_table_of_each_setting(tiny_checkpoint, tmp_path
         "- old: `older.json`, 2-core\n\n```bash\npython -m lerobot_slotmpc.evaluation.planning_quality"
         in text
     )
+
+
+def test_prediction_entries_compare_the_slot_error_with_the_slots_held_still(tmp_path):
+    policy = trained_policy()
+    with torch.no_grad():
+        policy.dynamics.head[1].bias.fill_(1.0)  # the predicted slots drift away at every step
+    policy.save_pretrained(tmp_path / "ckpt")
+    root = write_synthetic_dataset(tmp_path / "data", episodes=2, length=7)
+    arguments = ["--policy-path", str(tmp_path / "ckpt"), "--dataset-root", str(root), "--horizon", "2"]
+    prediction_main([*arguments, "--json", str(tmp_path / "prediction.json")])
+    result = json.loads((tmp_path / "prediction.json").read_text())
+    entry = {
+        "label": "drifting",
+        "result": "prediction.json",
+        "commands": ["python -m ..."],
+        "hardware": "cpu",
+    }
+    (tmp_path / "manifest.json").write_text(json.dumps({"prediction": [entry]}))
+    main([str(tmp_path / "manifest.json"), "--out", str(tmp_path / "docs")])
+    text = (tmp_path / "docs" / "results.md").read_text()
+    error, held = result["slot_error"], result["slot_error_held"]
+    assert "## Prediction in slot space" in text
+    assert (
+        f"| drifting | 6 x 2 (episode) | {error['mean']:.5f} / {held['mean']:.5f} / "
+        f"{result['slot_error_other_actions']['mean']:.5f} | "
+        f"{error['per_step'][0]:.5f} / {held['per_step'][0]:.5f} | "
+        f"{error['per_step'][1]:.5f} / {held['per_step'][1]:.5f} | 0 of 2 | "
+    ) in text
+    assert "- drifting: `prediction.json`, cpu\n\n```bash\npython -m ...\n```" in text
 
 
 def test_decomposition_entries_give_a_table_of_scores_and_drift(tiny_checkpoint, metaworld_eval, tmp_path):
