@@ -233,6 +233,15 @@ def draw_figure(entry: dict, base: Path, out: Path) -> str:
     )
 
 
+def table_row(cells: list[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def separator_below(header: str) -> str:
+    """The Markdown line under a table's `header` row."""
+    return "| --- " * (header.count("|") - 1) + "|"
+
+
 def score(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.3f}"
 
@@ -267,7 +276,7 @@ def decomposition_row(entry: dict, scores: dict) -> str:
         f"{drift['error_tracked'][-1]:.4f} / {drift['error_afresh'][-1]:.4f}",
         str(scores["frames"]),
     ]
-    return "| " + " | ".join(cells) + " |"
+    return table_row(cells)
 
 
 def decomposition_section(entries: list[dict], measured: dict[str, dict]) -> list[str]:
@@ -279,7 +288,7 @@ def decomposition_section(entries: list[dict], measured: dict[str, dict]) -> lis
         "slot norm tracked, first / last step | "
         "error tracked / afresh, last step | frames |"
     )
-    table = [header, "| --- " * (header.count("|") - 1) + "|"]
+    table = [header, separator_below(header)]
     return [
         "## Slot decomposition",
         "\n".join(table + [decomposition_row(entry, measured[entry["label"]]) for entry in entries]),
@@ -320,7 +329,7 @@ def planning_row(label: str, result: dict) -> str:
         percent(get("recorded_progress_reduction")),
         f"{result['ms_per_plan']:.0f}",
     ]
-    return "| " + " | ".join(cells) + " |"
+    return table_row(cells)
 
 
 def planning_section(entries: list[dict], base: Path) -> list[str]:
@@ -331,7 +340,7 @@ def planning_section(entries: list[dict], base: Path) -> list[str]:
         "distance to the demonstration's action, prior -> planned | demonstration preferred | "
         "demonstration's median reduction | recorded progress | recorded median reduction | ms per plan |"
     )
-    table = [header, "| --- " * (header.count("|") - 1) + "|"]
+    table = [header, separator_below(header)]
     for entry in entries:
         result = json.loads((base / entry["result"]).read_text())
         table += [planning_row(entry["label"], setting) for setting in result["settings"]]
@@ -374,7 +383,7 @@ def prediction_row(label: str, result: dict) -> str:
         score(result.get("action_effect")),
         f"{result['psnr']['mean']:.2f} / {result['psnr_savi']['mean']:.2f}",
     ]
-    return "| " + " | ".join(cells) + " |"
+    return table_row(cells)
 
 
 def prediction_section(entries: list[dict], base: Path) -> list[str]:
@@ -384,7 +393,7 @@ def prediction_section(entries: list[dict], base: Path) -> list[str]:
         "first step, predicted / held still | last step, predicted / held still | "
         "steps predicted nearer than held still | action effect | PSNR, predicted / SAVi reconstruction |"
     )
-    table = [header, "| --- " * (header.count("|") - 1) + "|"]
+    table = [header, separator_below(header)]
     table += [prediction_row(e["label"], json.loads((base / e["result"]).read_text())) for e in entries]
     return [
         "## Prediction in slot space",
