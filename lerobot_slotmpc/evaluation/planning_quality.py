@@ -266,17 +266,17 @@ def planning_quality(
     for setting, planner in zip(settings, planners, strict=True):
         needed = ("savi", "dynamics", "policy") if planner.uses_prior else ("savi", "dynamics")
         policy.require_trained(needed, f"Planning with {setting or 'the checkpoint settings'}")
-    results, problems = [], {}  # the problems by slot_tracking_window, which settings may change
+    results, problems = [], {}  # the problems by the tracking settings (track_episode's), which may change
     with torch.random.fork_rng():  # the same slot initialisations and MPPI draws on every run
         length = max(planner.horizon for planner in planners)
         for setting, planner in zip(settings, planners, strict=True):
-            window = planner.config.slot_tracking_window
-            if window not in problems:
+            tracking = (planner.config.slot_tracking_window, planner.config.slot_burn_in)
+            if tracking not in problems:
                 torch.manual_seed(0)
-                problems[window] = held_out_problems(
+                problems[tracking] = held_out_problems(
                     policy, planner.config, reader, count, steps_per_episode, length
                 )
-            recorded_slots, goal_images, recorded, steps = problems[window]
+            recorded_slots, goal_images, recorded, steps = problems[tracking]
             slots = recorded_slots[:, 0]
             torch.manual_seed(0)
             goals = parse_goal(policy.scene, goal_images, slots, planner.config.goal_tracking_steps)

@@ -162,10 +162,12 @@ def test_each_setting_parses_the_goal_as_select_action_would(tmp_path, problems)
 def test_each_setting_tracks_the_slots_as_select_action_would(tmp_path, problems):
     root = write_synthetic_dataset(tmp_path / "data", episodes=2, length=6)
     settings = [{"planner": "none"}, {"planner": "none", "slot_tracking_window": 2}, {"planner": "none"}]
-    from_start, windowed, again = planning_quality(problems[0], root, settings, steps_per_episode=3)[
-        "settings"
-    ]
+    settings.append({"planner": "none", "slot_burn_in": 3})  # the first frame parsed 4 times, not once
+    from_start, windowed, again, burnt_in = planning_quality(
+        problems[0], root, settings, steps_per_episode=3
+    )["settings"]
     distance = "recorded_distance_initial_mean"  # the prior's action against the recorded one
-    assert windowed[distance] != pytest.approx(from_start[distance])
-    assert windowed["initial_cost"] != pytest.approx(from_start["initial_cost"])
+    for other in (windowed, burnt_in):
+        assert other[distance] != pytest.approx(from_start[distance])
+        assert other["initial_cost"] != pytest.approx(from_start["initial_cost"])
     assert (again[distance], again["initial_cost"]) == (from_start[distance], from_start["initial_cost"])
