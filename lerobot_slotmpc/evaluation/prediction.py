@@ -2,11 +2,12 @@
 and whether it uses its actions.
 
     python -m lerobot_slotmpc.evaluation.prediction --policy-path CKPT --dataset-root DIR [--horizon H]
-        [--seeds episode|clip]
+        [--seeds episode|clip] [--set FIELD=VALUE ...]
 
 Each episode of the held-out LeRobotDataset is cut into clips of H + 1 frames that overlap by one frame
 (starts 0, H, 2H, ...), so every frame after an episode's first is predicted once. The slots are tracked
-through the whole episode as `select_action` tracks them (`--seeds episode`, the default), or each clip is
+through the whole episode as `select_action` tracks them (`--seeds episode`, the default; `--set
+slot_tracking_window=0 slot_burn_in=8` tracks them as another checkpoint config would), or each clip is
 parsed from its own first frame (`--seeds clip`, as cOCVP's training clips without slot_burn_in). cOCVP rolls
 a clip's first slots out under its recorded actions, and the decoded frames are compared with the real ones,
 per prediction step and on average. Three references bound these scores:
@@ -20,6 +21,7 @@ its actions, about 1 for one whose every predicted change comes from them.
 """
 
 import argparse
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -28,8 +30,10 @@ import torch
 import torch.nn.functional as F  # noqa: N812
 from torch import Tensor
 
+from ..config_errors import ConfigError
 from ..modeling_slot_mpc import SlotMPCPolicy, track_episode
 from .command_exit import run_then_exit
+from .planning_quality import parse_settings
 from .trajectories import EpisodeReader, episode_metadata
 
 # Where the slots a rollout starts from, and its targets, come from: tracked through the whole episode, as
@@ -250,12 +254,25 @@ def main(argv: list[str] | None = None) -> None:
         help="slots tracked through the episode, as select_action has them (default), or each clip parsed "
         "from its own first frame",
     )
+    parser.add_argument(
+        "--set",
+        nargs="+",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="slot_mpc config fields to measure with instead of the checkpoint's, e.g. how the slots are "
+        "tracked: slot_tracking_window=0 slot_burn_in=8",
+    )
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--json", type=Path, help="also write the result to this JSON file")
     args = parser.parse_args(argv)
     policy = SlotMPCPolicy.from_trained(
         args.policy_path, ("savi", "dynamics"), "Measuring prediction quality", args.device
     )
+    try:
+        settings = parse_settings(args.set)
+        policy.config = dataclasses.replace(policy.config, **settings)
+    except (ValueError, ConfigError) as error:
+        parser.error(str(error))
     result = evaluate(
         policy,
         EpisodeReader(args.dataset_root, policy.config.image_key),
@@ -265,7 +282,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     print(format_result(result))
     if args.json:
-        args.json.write_text(json.dumps(result, indent=2))
+        args.json.write_text(json.dumps(result | {"settings": settings}, indent=2))
 
 
 if __name__ == "__main__":

@@ -125,6 +125,24 @@ def test_cli_reports_metrics_and_says_when_lpips_is_unavailable(held_out, tmp_pa
     assert result["clips"] == 6 and "lpips" not in result
 
 
+def test_set_tracks_the_slots_as_another_config_would_and_names_a_bad_field(held_out, tmp_path, capsys):
+    checkpoint = tmp_path / "ckpt"
+    trained_policy().save_pretrained(checkpoint)
+    args = ["--policy-path", str(checkpoint), "--dataset-root", str(held_out), "--horizon", "2"]
+    results = []
+    for settings in ([], ["--set", "slot_tracking_window=2"], ["--set", "slot_burn_in=3"]):
+        torch.manual_seed(0)
+        main([*args, *settings, "--json", str(tmp_path / "quality.json")])
+        results.append(json.loads((tmp_path / "quality.json").read_text()))
+    checkpoints, windowed, burnt_in = (result["slot_error_held"]["mean"] for result in results)
+    assert windowed != pytest.approx(checkpoints) and burnt_in != pytest.approx(checkpoints)
+    assert results[1]["settings"] == {"slot_tracking_window": 2}
+    for bad, message in (("slot_windw=2", "a slot_mpc config field"), ("slot_burn_in=-1", "at least 0")):
+        with pytest.raises(SystemExit):
+            main([*args, "--set", bad])
+        assert message in capsys.readouterr().err
+
+
 def test_training_data_and_other_image_sizes_are_refused(metaworld_marked_train, held_out):
     with pytest.raises(
         ValueError, match="is training data; measure prediction quality on a val or eval split"
