@@ -37,11 +37,11 @@ The manifest is a JSON object; relative paths in it are resolved against the man
   wrote).
 - ``notes`` (optional): markdown paragraphs shown under the success table, e.g. what limited the runs.
 
-At least one row, figure, decomposition, planning or prediction entry is required. Rows of robosuite tasks also get a
-table of how far their episodes got (`evaluation.stages`). Writes OUT/results.md, OUT/success.png (the table
-as a bar plot, when there are rows), OUT/decomposition.json (each decomposition entry's scores by label, when
-there are entries) and each figure's PNGs. The markdown holds no timestamps and only the paths written in the
-manifest, so the same inputs give the same file.
+At least one row, figure, decomposition, planning or prediction entry is required. Rows of robosuite tasks
+also get a table of how far their episodes got (`evaluation.stages`). Writes OUT/results.md, OUT/success.png
+(the table as a bar plot, when there are rows), OUT/decomposition.json (each decomposition entry's scores by
+label, when there are entries) and each figure's PNGs. The markdown holds no timestamps and only the paths
+written in the manifest, so the same inputs give the same file.
 """
 
 import argparse

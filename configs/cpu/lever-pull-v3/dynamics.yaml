@@ -12,8 +12,9 @@ policy:
 batch_size: 16
 num_workers: 2
 # The results pages train 900 steps (pipeline --dynamics-steps 900). 3600 on the same 80 random
-# episodes solved the same 28/50 and predicted the demonstrations' slots worse
-# (docs/cpu_profile/lever-pull-v3/dynamics_steps).
+# episodes solved the same 28/50 (docs/cpu_profile/lever-pull-v3/dynamics_steps); it predicts the
+# demonstrations' slots worse from the fresh parses select_action plans from, and better from slots tracked
+# as in training (docs/cpu_profile/lever-pull-v3/slot_tracking).
 steps: 2000
 save_freq: 1000
 log_freq: 50
