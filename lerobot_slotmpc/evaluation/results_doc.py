@@ -340,13 +340,15 @@ def planning_section(entries: list[dict], base: Path) -> list[str]:
         "distance to the demonstration's action, prior -> planned | demonstration preferred | "
         "demonstration's median reduction | recorded progress | recorded median reduction | ms per plan |"
     )
-    table = [header, separator_below(header)]
-    for entry in entries:
-        result = json.loads((base / entry["result"]).read_text())
-        table += [planning_row(entry["label"], setting) for setting in result["settings"]]
-    return [
-        "## Planning quality",
-        "\n".join(table),
+    body = [
+        planning_row(entry["label"], setting)
+        for entry in entries
+        for setting in json.loads((base / entry["result"]).read_text())["settings"]
+    ]
+    return measurement_section(
+        "Planning quality",
+        header,
+        body,
         "`python -m lerobot_slotmpc.evaluation.planning_quality` on held-out frames of recorded episodes, "
         "each planned toward its episode's last frame (medians over the problems but for the means named): "
         "the predicted goal cost of the prior's plan and of the planned one, the executed action's change, "
@@ -356,16 +358,20 @@ def planning_section(entries: list[dict], base: Path) -> list[str]:
         "the episode's own slots a horizon later are nearer the goal (no model: does the objective count the "
         "demonstration as progress), and the median fraction of the goal cost they remove (what following "
         "the demonstration for one horizon gains). Milliseconds are one plan's, for one problem.",
-        *produced_by(entries),
-    ]
+        entries,
+    )
 
 
-def produced_by(entries: list[dict]) -> list[str]:
-    """How each measurement entry was produced: its JSON, hardware and commands."""
-    return [
+def measurement_section(
+    title: str, header: str, body: list[str], caption: str, entries: list[dict]
+) -> list[str]:
+    """A section of measurement entries: the table (`header` row, then `body`), its caption, then each
+    entry's JSON, hardware and commands."""
+    produced = [
         f"- {entry['label']}: `{entry['result']}`, {entry['hardware']}\n\n{shell_block(entry['commands'])}"
         for entry in entries
     ]
+    return [f"## {title}", "\n".join([header, separator_below(header), *body]), caption, *produced]
 
 
 def prediction_row(label: str, result: dict) -> str:
@@ -393,11 +399,11 @@ def prediction_section(entries: list[dict], base: Path) -> list[str]:
         "first step, predicted / held still | last step, predicted / held still | "
         "steps predicted nearer than held still | action effect | PSNR, predicted / SAVi reconstruction |"
     )
-    table = [header, separator_below(header)]
-    table += [prediction_row(e["label"], json.loads((base / e["result"]).read_text())) for e in entries]
-    return [
-        "## Prediction in slot space",
-        "\n".join(table),
+    body = [prediction_row(e["label"], json.loads((base / e["result"]).read_text())) for e in entries]
+    return measurement_section(
+        "Prediction in slot space",
+        header,
+        body,
         "`python -m lerobot_slotmpc.evaluation.prediction` on held-out episodes cut into clips: cOCVP rolls "
         "each clip's first tracked slots out under its recorded actions, and its slots are compared with the "
         "slots SAVi tracks through the real frames (mean squared difference: the mean over the steps, and at "
@@ -405,8 +411,8 @@ def prediction_section(entries: list[dict], base: Path) -> list[str]:
         "another clip's actions. A model that has learnt the motion predicts nearer than held still; the "
         "action effect is the error's rise under another clip's actions as a fraction of the held slots' "
         "error; PSNR is of the decoded frames.",
-        *produced_by(entries),
-    ]
+        entries,
+    )
 
 
 def write_document(manifest_path: Path, out: Path, command: str) -> Path:
