@@ -31,7 +31,10 @@ resized to the frame by the nearest location) is scored too: which slot the corr
 before decoding. For a checkpoint whose mask loss grouped the objects into targets (``savi_mask_groups``),
 the targets themselves are scored as if they were slot masks (``*_targets``): the most its slots can score
 by learning their targets exactly, e.g. an object that shares a target with a larger one keeps a small
-best IoU however well the slots are trained. The last printed line is the result as one JSON object.
+best IoU however well the slots are trained. Beside the masks, ``reconstruction_error_per_object`` (and
+``_tracked``) is the decoded frame's squared error (mean over colour channels, pixels in [0, 1]) on each
+object's pixels: whether the decoder draws an object at all, e.g. a small cube that a slot's mask covers but
+the reconstruction leaves out. The last printed line is the result as one JSON object.
 """
 
 import argparse
@@ -60,6 +63,8 @@ MASK_KINDS = (
     ("_attention_tracked", "attention", "Slot Attention's assignment, tracked"),
     ("_targets", "targets", "the mask loss's grouped targets as masks (ceiling)"),
 )
+# Whose decoded frames' error per object is measured: (suffix of the result's key, kind of slots).
+RECONSTRUCTED = {"": "afresh", "_tracked": "tracked"}
 
 
 def contingency(true_ids: Tensor, pred_masks: Tensor, num_ids: int) -> Tensor:
@@ -128,6 +133,16 @@ def target_masks(true_ids: Tensor, groups: list[int]) -> Tensor:
     return F.one_hot(group_object_ids(true_ids, groups), max(groups) + 1).movedim(-1, 1)
 
 
+def object_squared_errors(images: Tensor, frames: Tensor, true_ids: Tensor, num_ids: int) -> Tensor:
+    """(2, num_ids): per object id, the summed squared error (mean over colour channels) of decoded images
+    (T, 3, H, W) against frames on the object's pixels, and its pixel count."""
+    ids = true_ids.flatten().long()
+    errors = (images - frames).pow(2).mean(-3).flatten().double()
+    return torch.stack(
+        [torch.bincount(ids, errors, num_ids), torch.bincount(ids, minlength=num_ids).double()]
+    )
+
+
 def _mean(values: Tensor) -> float | None:
     """Mean over frames, skipping frames where a score is undefined (None if it is undefined everywhere)."""
     mean = values.nanmean()
@@ -140,11 +155,18 @@ def decomposition_metrics(episodes: EncodedEpisodes) -> dict:
     names = mask_names(episodes.reader)
     groups = None if episodes.planning is None else episodes.planning.savi_mask_groups
     tables: dict[str, list[Tensor]] = {}
+    squared_errors = {suffix: torch.zeros(2, len(names), dtype=torch.float64) for suffix in RECONSTRUCTED}
     first_masks = None
     for episode in range(episodes.count):
         slots = episodes.slots(episode)
         true_ids = episodes.reader.column(episode, MASKS_KEY).to(episodes.device)  # (T, H, W)
-        masks = {kind: decoded(episodes.scene, slots[kind], "slot_masks")[:, :, 0] for kind in slots}
+        decodings = {kind: decoded(episodes.scene, slots[kind]) for kind in slots}
+        masks = {kind: decoding.slot_masks[:, :, 0] for kind, decoding in decodings.items()}
+        episode_frames = episodes.frames(episode)
+        for suffix, kind in RECONSTRUCTED.items():
+            squared_errors[suffix] += object_squared_errors(
+                decodings[kind].image, episode_frames, true_ids, len(names)
+            ).cpu()
         first_masks = masks["afresh"][:1] if first_masks is None else first_masks
         masks["fixed"] = first_masks.expand_as(masks["afresh"])
         attention = episodes.attention(episode)
@@ -170,6 +192,12 @@ def decomposition_metrics(episodes: EncodedEpisodes) -> dict:
             name: round(float(iou), 4)
             for name, iou in zip(names, ious.nanmean(0), strict=True)
             if not iou.isnan()
+        }
+    for suffix, (error_sums, pixels) in squared_errors.items():
+        result[f"reconstruction_error_per_object{suffix}"] = {
+            name: round(float(total / count), 5)
+            for name, total, count in zip(names, error_sums, pixels, strict=True)
+            if count
         }
     frames = sum(len(part) for part in tables[""])
     result |= {"frames": frames, "episodes": episodes.count, "background": [BACKGROUND]}
@@ -213,6 +241,12 @@ def format_result(result: dict) -> str:
             continue
         ious = ", ".join(f"{name} {iou:.3f}" for name, iou in result[f"per_object_iou{suffix}"].items())
         lines.append(f"best IoU per object{suffix.replace('_', ' ')}: {ious}")
+    for suffix in RECONSTRUCTED:
+        errors = ", ".join(
+            f"{name} {error:.4f}"
+            for name, error in result[f"reconstruction_error_per_object{suffix}"].items()
+        )
+        lines.append(f"reconstruction error per object{suffix.replace('_', ' ')} (mean squared): {errors}")
     return "\n".join(lines)
 
 

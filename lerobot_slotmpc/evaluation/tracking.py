@@ -25,7 +25,7 @@ FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 @torch.no_grad()
 def slot_norms_and_errors(scene: SceneModel, slots: Tensor, frames: Tensor) -> tuple[Tensor, Tensor]:
     """Mean slot norm (T,) and reconstruction error (T,) of slots (T, N, D) decoded against frames (T, 3, H, W)."""
-    images = decoded(scene, slots, "image")
+    images = decoded(scene, slots).image
     return slots.norm(dim=-1).mean(-1), (images - frames).pow(2).flatten(1).mean(-1)
 
 

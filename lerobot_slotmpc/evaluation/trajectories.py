@@ -14,7 +14,7 @@ from dataset_builders import load_episode_metadata
 
 from ..configuration_slot_mpc import SlotMPCConfig
 from ..modeling_slot_mpc import SlotMPCPolicy, track_episode
-from ..models.blocks import SceneModel
+from ..models.blocks import SceneDecoding, SceneModel
 
 HELD_OUT_SPLITS = ("eval", "val")  # never trained on; results are reported on eval
 _BATCH = 32  # frames encoded or decoded at once (the decoder works at full resolution per slot)
@@ -158,9 +158,10 @@ def add_episode_arguments(parser: argparse.ArgumentParser, dataset_help: str) ->
 
 
 @torch.no_grad()
-def decoded(scene: SceneModel, slots: Tensor, field: str) -> Tensor:
-    """One field of the decoding of slots (T, N, D), e.g. "image" (T, 3, H, W), decoded in chunks."""
-    return torch.cat([getattr(scene.decode(chunk), field) for chunk in slots.split(_BATCH)])
+def decoded(scene: SceneModel, slots: Tensor) -> SceneDecoding:
+    """The decoding of slots (T, N, D), e.g. its image (T, 3, H, W), decoded in chunks."""
+    chunks = [scene.decode(chunk) for chunk in slots.split(_BATCH)]
+    return SceneDecoding(*(torch.cat(field) for field in zip(*chunks, strict=True)))
 
 
 def episode_metadata(root: Path) -> list[dict] | None:

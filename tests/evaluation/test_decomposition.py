@@ -7,7 +7,13 @@ import torch
 import torch.nn.functional as F  # noqa: N812
 
 from dataset_builders.metadata import MASKS_KEY
-from lerobot_slotmpc.evaluation.decomposition import decomposition_metrics, fg_ari, main, mbo
+from lerobot_slotmpc.evaluation.decomposition import (
+    decomposition_metrics,
+    fg_ari,
+    main,
+    mbo,
+    object_squared_errors,
+)
 from lerobot_slotmpc.evaluation.trajectories import EncodedEpisodes, EpisodeReader
 from tests.policy.helpers import trained_policy, write_synthetic_dataset
 
@@ -116,6 +122,17 @@ def test_grouped_targets_score_what_learning_them_exactly_would(metaworld_eval):
     assert not any(key.endswith("_targets") for key in ungrouped)
 
 
+def test_reconstruction_error_is_measured_on_each_object_s_own_pixels():
+    ids = scene_ids()
+    frames = torch.rand(3, 3, 16, 16, generator=torch.Generator().manual_seed(2))
+    missing = frames.clone()
+    missing[(ids == 2)[:, None].expand_as(frames)] = 0.0  # a decoder that leaves object 2 out
+    sums, pixels = object_squared_errors(missing, frames, ids, 4)
+    torch.testing.assert_close(pixels, torch.bincount(ids.flatten().long(), minlength=4).double())
+    assert sums[[0, 1, 3]].abs().max() == 0
+    torch.testing.assert_close(sums[2] / pixels[2], frames.square().mean(1)[ids == 2].mean().double())
+
+
 def test_a_dataset_without_masks_names_the_builder_flag(tmp_path):
     root = write_synthetic_dataset(tmp_path / "data", episodes=1, length=3)
     with pytest.raises(ValueError, match=r"has no object masks .*rebuild it with .*--masks"):
@@ -132,3 +149,6 @@ def test_cli_measures_a_checkpoint_on_a_masked_eval_split(metaworld_eval, tiny_c
     for key in ("fg_ari", "fg_ari_tracked"):
         assert -1 <= result[key] <= 1
     assert {"robot arm", "button", "table"} <= set(result["per_object_iou"])
+    for suffix in ("", "_tracked"):
+        errors = result[f"reconstruction_error_per_object{suffix}"]
+        assert {"robot arm", "button", "table"} <= set(errors) and min(errors.values()) >= 0
